@@ -1,0 +1,482 @@
+"""Scenarios: one typed, validated, frozen object loaded from YAML.
+
+A scenario file is grouped by subsystem (``approach``, ``orbiter``, ``probe``, ``tether``,
+``thermal``, ``atmosphere``, ``model``, ``integrator``, ``run``) and every key names its unit
+(``radius_km``, ``alpha0_deg``). Loading converts to SI exactly once, here; everything downstream
+is SI. A file may start from another with ``base: other.yaml`` (resolved next to it) and override
+any subset of keys.
+
+Each dataclass field carries its YAML key, unit factor and allowed range in its metadata, so the
+schema, the conversion and the error messages come from one place.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from tether_env.constants import DEG, GPA, KM, MM
+from tether_env.physics.planets import PLANETS, Planet
+
+#: Directory holding the shipped scenario files (``configs/scenarios`` at the repository root).
+SCENARIO_DIR = Path(__file__).resolve().parents[1] / "configs" / "scenarios"
+
+_REQUIRED = object()
+
+
+class ScenarioError(ValueError):
+    """An invalid scenario: the message names the file, the key, the value and what is allowed."""
+
+
+def spec(
+    key: str,
+    factor: float = 1.0,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    choices: tuple | None = None,
+    optional: bool = False,
+    default: Any = _REQUIRED,
+    doc: str = "",
+):
+    """Declare a scenario field: YAML ``key`` (with its unit), factor to SI, and allowed values."""
+    meta = dict(
+        key=key, factor=factor, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
+        choices=choices, optional=optional, default=default, doc=doc,
+    )
+    return field(metadata=meta)
+
+
+def _allowed_text(meta: dict, typ: type) -> str:
+    if meta["choices"] is not None:
+        text = "one of " + ", ".join(repr(c) for c in meta["choices"])
+    elif typ is bool:
+        text = "true or false"
+    else:
+        name = "an integer" if typ is int else "a number"
+        lo, hi = meta["lo"], meta["hi"]
+        bounds = []
+        if lo is not None:
+            bounds.append(f"{'>' if meta['lo_open'] else '>='} {lo:g}")
+        if hi is not None:
+            bounds.append(f"{'<' if meta['hi_open'] else '<='} {hi:g}")
+        text = name + (" " + " and ".join(bounds) if bounds else "")
+    if meta["optional"]:
+        text += ", or null"
+    return text
+
+
+@dataclass(frozen=True)
+class ApproachConfig:
+    """Approach hyperbola of the centre of mass (Table 1)."""
+
+    semi_major_axis_m: float = spec("semi_major_axis_km", KM, hi=0.0, hi_open=True,
+                                    doc="negative for a hyperbola")
+    eccentricity: float = spec("eccentricity", lo=1.0, lo_open=True, hi=10.0)
+    initial_radius_m: float = spec("initial_radius_km", KM, lo=1.0, doc="inbound")
+    inclination_rad: float = spec("inclination_deg", DEG, lo=0.0, hi=180.0, default=0.0)
+
+
+@dataclass(frozen=True)
+class BodyConfig:
+    """An end body (orbiter or probe): a point mass for dynamics, a sphere for drag."""
+
+    mass_kg: float = spec("mass_kg", lo=0.0, lo_open=True)
+    drag_coefficient: float = spec("drag_coefficient", lo=0.0)
+    area_m2: float = spec("area_m2", lo=0.0)
+
+
+@dataclass(frozen=True)
+class TetherConfig:
+    """Tether geometry, material and initial state (Table 1)."""
+
+    length_m: float = spec("length_km", KM, lo=0.0, lo_open=True, doc="unstrained, at T_ref")
+    mass_kg: float = spec("mass_kg", lo=0.0, lo_open=True)
+    diameter_m: float = spec("diameter_mm", MM, lo=0.0, lo_open=True)
+    drag_coefficient: float = spec("drag_coefficient", lo=0.0)
+    youngs_modulus_Pa: float = spec("youngs_modulus_GPa", GPA, lo=0.0, lo_open=True)
+    ultimate_strength_Pa: float = spec("ultimate_strength_GPa", GPA, lo=0.0, lo_open=True)
+    melting_temperature_K: float = spec("melting_temperature_K", lo=0.0, lo_open=True)
+    alpha0_rad: float = spec("alpha0_deg", DEG, lo=-360.0, hi=360.0)
+    alphadot0_rad_s: float = spec("alphadot0_rad_s", lo=-1.0, hi=1.0)
+    initial_stretch: str = spec("initial_stretch", choices=("equilibrium", "unstretched"))
+    out_of_plane_rad: float = spec("out_of_plane_deg", DEG, lo=-90.0, hi=90.0, default=0.0,
+                                   doc="initial tilt of the tether out of the orbit plane (lumped)")
+    damping_ratio: float = spec("damping_ratio", lo=0.0, hi=1.0, default=0.0,
+                                doc="viscous axial damping of each segment, fraction of critical")
+
+    @property
+    def area_m2(self) -> float:
+        """Cross-section, m^2."""
+        return math.pi * self.diameter_m**2 / 4.0
+
+    @property
+    def axial_stiffness_N(self) -> float:
+        """EA, N."""
+        return self.youngs_modulus_Pa * self.area_m2
+
+    @property
+    def strength_N(self) -> float:
+        """Breaking tension: ultimate tensile strength times cross-section, N."""
+        return self.ultimate_strength_Pa * self.area_m2
+
+    @property
+    def linear_density_kg_m(self) -> float:
+        """Mass per unit unstrained length, kg/m."""
+        return self.mass_kg / self.length_m
+
+
+@dataclass(frozen=True)
+class ThermalConfig:
+    """Tether thermal model (section IV, Table 2)."""
+
+    enabled: bool = spec("enabled")
+    solar_absorptivity: float = spec("solar_absorptivity", lo=0.0, hi=1.0)
+    ir_absorptivity: float = spec("ir_absorptivity", lo=0.0, hi=1.0)
+    emissivity: float = spec("emissivity", lo=0.0, lo_open=True, hi=1.0)
+    conductivity_W_m_K: float = spec("conductivity_W_m_K", lo=0.0)
+    specific_heat_J_kg_K: float = spec("specific_heat_J_kg_K", lo=0.0, lo_open=True)
+    expansion_coefficient_per_K: float = spec("expansion_coefficient_per_K", lo=-1e-3, hi=1e-3)
+    reference_temperature_K: float | None = spec(
+        "reference_temperature_K", lo=0.0, lo_open=True, optional=True, default=None,
+        doc="null: radiative equilibrium at the initial position")
+    initial_temperature_K: float | None = spec(
+        "initial_temperature_K", lo=0.0, lo_open=True, optional=True, default=None,
+        doc="null: equal to the reference temperature")
+
+
+@dataclass(frozen=True)
+class AtmosphereConfig:
+    """Atmosphere: the paper's exponential law or a tabulated profile, times ``density_scale``."""
+
+    kind: str = spec("kind", choices=("exponential", "table"))
+    reference_density_kg_m3: float = spec("reference_density_kg_m3", lo=0.0)
+    reference_radius_m: float = spec("reference_radius_km", KM, lo=0.0, lo_open=True,
+                                     doc="distance from the planet's centre")
+    scale_height_m: float = spec("scale_height_km", KM, lo=0.0, lo_open=True)
+    density_scale: float = spec("density_scale", lo=0.0, hi=100.0)
+    table_file: str | None = spec("table_file", optional=True, default=None,
+                                  doc="CSV altitude_km,density_kg_m3 (kind: table)")
+    rotating: bool = spec("rotating", default=True, doc="atmosphere co-rotates with the planet")
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Which tether model, and its discretisation."""
+
+    kind: str = spec("kind", choices=("rigid", "dumbbell", "lumped"))
+    n_elements: int = spec("n_elements", lo=1, hi=1000, doc="dumbbell drag/thermal elements")
+    n_masses: int = spec("n_masses", lo=3, hi=500, doc="lumped masses incl. probe and orbiter")
+    end_body_tether_drag: bool = spec(
+        "end_body_tether_drag", default=False,
+        doc="lumped: give end bodies half of their segment's drag (eq. 22 read literally: no)")
+
+
+@dataclass(frozen=True)
+class IntegratorConfig:
+    """Time integration: fixed-step RK4 kernel, or scipy's DOP853 as the reference."""
+
+    method: str = spec("method", choices=("rk4", "dop853"))
+    dt_s: float | None = spec("dt_s", lo=0.0, lo_open=True, optional=True, default=None,
+                              doc="null: derived from the stability limit and step_fraction")
+    step_fraction: float = spec("step_fraction", lo=0.0, lo_open=True, hi=1.0, default=0.25,
+                                doc="default step as a fraction of the RK4 stability limit")
+    rtol: float = spec("rtol", lo=1e-14, hi=1e-2, default=1e-10)
+    atol: float = spec("atol", lo=0.0, lo_open=True, hi=1.0, default=1e-6,
+                       doc="absolute tolerance relative to each state component's scale")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """How long to run and what to record."""
+
+    output_dt_s: float = spec("output_dt_s", lo=0.0, lo_open=True, hi=100.0)
+    settle_time_s: float = spec("settle_time_s", lo=0.0, default=0.0,
+                                doc="extra time after the centre of mass is back at r0")
+    max_time_s: float = spec("max_time_s", lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete, validated scenario in SI units."""
+
+    planet: Planet
+    approach: ApproachConfig
+    orbiter: BodyConfig
+    probe: BodyConfig
+    tether: TetherConfig
+    thermal: ThermalConfig
+    atmosphere: AtmosphereConfig
+    model: ModelConfig
+    integrator: IntegratorConfig
+    run: RunConfig
+    name: str = "scenario"
+    source: str = "<dict>"
+    #: the validated mapping in file units, kept so overrides start from the file's own values
+    raw: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def total_mass_kg(self) -> float:
+        return self.orbiter.mass_kg + self.probe.mass_kg + self.tether.mass_kg
+
+    def replace(self, **overrides: str | float | int | bool | None) -> Scenario:
+        """A copy with ``section.key`` overrides given in the file's units, e.g.
+        ``scn.replace(**{"model.kind": "lumped"})``; validated like a file."""
+        raw = copy.deepcopy(self.raw) if self.raw else to_dict(self)
+        apply_overrides(raw, {k: v for k, v in overrides.items()}, source=self.source)
+        return from_dict(raw, source=self.source, name=self.name)
+
+
+_SECTIONS: dict[str, type] = {
+    "approach": ApproachConfig,
+    "orbiter": BodyConfig,
+    "probe": BodyConfig,
+    "tether": TetherConfig,
+    "thermal": ThermalConfig,
+    "atmosphere": AtmosphereConfig,
+    "model": ModelConfig,
+    "integrator": IntegratorConfig,
+    "run": RunConfig,
+}
+
+
+def _coerce(value: Any, typ: type, meta: dict, where: str) -> Any:
+    """Check one value against its field spec and convert it to SI."""
+    if value is None:
+        if meta["optional"]:
+            return None
+        raise ScenarioError(f"{where}: value null is not allowed; expected {_allowed_text(meta, typ)}")
+    if meta["choices"] is not None:
+        if value not in meta["choices"]:
+            raise ScenarioError(f"{where}: value {value!r} is not allowed; expected "
+                                f"{_allowed_text(meta, typ)}")
+        return value
+    if typ is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{where}: value {value!r} is not a boolean; expected true or false")
+        return value
+    if typ is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{where}: value {value!r} is not a string")
+        return value
+    # Numbers. PyYAML reads "1e5" (no dot) as a string: accept numeric strings.
+    if isinstance(value, bool):
+        raise ScenarioError(f"{where}: value {value!r} is not a number; expected {_allowed_text(meta, typ)}")
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            raise ScenarioError(f"{where}: value {value!r} is not a number; expected "
+                                f"{_allowed_text(meta, typ)}") from None
+    if not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(f"{where}: value {value!r} is not a finite number; expected "
+                            f"{_allowed_text(meta, typ)}")
+    if typ is int:
+        if float(value) != int(value):
+            raise ScenarioError(f"{where}: value {value!r} is not an integer; expected "
+                                f"{_allowed_text(meta, typ)}")
+        value = int(value)
+    lo, hi = meta["lo"], meta["hi"]
+    bad = (
+        (lo is not None and (value <= lo if meta["lo_open"] else value < lo))
+        or (hi is not None and (value >= hi if meta["hi_open"] else value > hi))
+    )
+    if bad:
+        raise ScenarioError(f"{where}: value {value!r} is out of range; expected {_allowed_text(meta, typ)}")
+    return value * meta["factor"] if typ is float else value
+
+
+def _field_type(cls: type, f: dataclasses.Field) -> type:
+    ann = f.type if isinstance(f.type, str) else f.type.__name__
+    base = ann.split("|")[0].strip()
+    return {"float": float, "int": int, "bool": bool, "str": str}[base]
+
+
+def _build_section(cls: type, raw: Any, section: str, source: str):
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{source}: section '{section}' must be a mapping of keys to values, "
+                            f"got {raw!r}")
+    fields = dataclasses.fields(cls)
+    by_key = {f.metadata["key"]: f for f in fields}
+    for key in raw:
+        if key not in by_key:
+            raise ScenarioError(
+                f"{source}: unknown key '{section}.{key}' (value {raw[key]!r}); allowed keys in "
+                f"'{section}': {', '.join(sorted(by_key))}")
+    kwargs = {}
+    for f in fields:
+        meta = f.metadata
+        key = meta["key"]
+        where = f"{source}: key '{section}.{key}'"
+        if key in raw:
+            kwargs[f.name] = _coerce(raw[key], _field_type(cls, f), meta, where)
+        elif meta["default"] is not _REQUIRED:
+            d = meta["default"]
+            kwargs[f.name] = d * meta["factor"] if isinstance(d, float) else d
+        else:
+            raise ScenarioError(f"{where} is missing; expected {_allowed_text(meta, _field_type(cls, f))}")
+    return cls(**kwargs)
+
+
+def from_dict(raw: dict, source: str = "<dict>", name: str = "scenario") -> Scenario:
+    """Validate a raw (file-unit) mapping and build the SI :class:`Scenario`."""
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{source}: a scenario must be a mapping of sections, got {type(raw).__name__}")
+    allowed = {"planet", "base", "name", "description", *_SECTIONS}
+    for key in raw:
+        if key not in allowed:
+            raise ScenarioError(f"{source}: unknown section '{key}'; allowed sections: "
+                                f"{', '.join(sorted(allowed))}")
+    planet_raw = raw.get("planet")
+    if not isinstance(planet_raw, dict) or "name" not in planet_raw:
+        raise ScenarioError(f"{source}: key 'planet.name' is missing; expected one of "
+                            f"{', '.join(map(repr, PLANETS))}")
+    extra = set(planet_raw) - {"name"}
+    if extra:
+        raise ScenarioError(f"{source}: unknown key 'planet.{sorted(extra)[0]}'; allowed keys: name")
+    if planet_raw["name"] not in PLANETS:
+        raise ScenarioError(f"{source}: key 'planet.name': value {planet_raw['name']!r} is not allowed; "
+                            f"expected one of {', '.join(map(repr, PLANETS))}")
+    sections = {}
+    for section, cls in _SECTIONS.items():
+        if section not in raw:
+            raise ScenarioError(f"{source}: section '{section}' is missing")
+        sections[section] = _build_section(cls, raw[section], section, source)
+    scn = Scenario(planet=PLANETS[planet_raw["name"]], name=str(raw.get("name", name)), source=source,
+                   raw=copy.deepcopy(raw), **sections)
+    _check_consistency(scn)
+    return scn
+
+
+def _check_consistency(scn: Scenario) -> None:
+    """Cross-field checks that no single range can express."""
+    src = scn.source
+    a, e = scn.approach.semi_major_axis_m, scn.approach.eccentricity
+    r_p = a * (1.0 - e)
+    if scn.approach.initial_radius_m < r_p:
+        raise ScenarioError(
+            f"{src}: key 'approach.initial_radius_km': value {scn.approach.initial_radius_m / KM:g} is "
+            f"below the hyperbola's periapsis {r_p / KM:.3f} km; expected >= periapsis")
+    if scn.atmosphere.kind == "table" and not scn.atmosphere.table_file:
+        raise ScenarioError(f"{src}: key 'atmosphere.table_file' is missing; required when "
+                            f"atmosphere.kind is 'table'")
+
+
+def to_dict(scn: Scenario) -> dict:
+    """The scenario back in file units (the inverse of :func:`from_dict`)."""
+    out: dict[str, Any] = {"name": scn.name, "planet": {"name": scn.planet.name}}
+    for section in _SECTIONS:
+        obj = getattr(scn, section)
+        sec = {}
+        for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            if isinstance(v, float):
+                v = v / f.metadata["factor"]
+            sec[f.metadata["key"]] = v
+        out[section] = sec
+    return out
+
+
+def _parse_value(text: str) -> Any:
+    """A ``--set`` value: YAML scalar syntax (numbers, true/false, null, strings)."""
+    try:
+        return yaml.safe_load(text) if text != "" else ""
+    except yaml.YAMLError:
+        return text
+
+
+def parse_set(items: list[str] | None) -> dict[str, Any]:
+    """Parse ``section.key=value`` strings (the CLI's ``--set``)."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ScenarioError(f"--set {item!r}: expected section.key=value")
+        key, value = item.split("=", 1)
+        key = key.strip()
+        if key.count(".") != 1:
+            raise ScenarioError(f"--set {item!r}: key must be section.key, e.g. approach.eccentricity")
+        out[key] = _parse_value(value.strip())
+    return out
+
+
+def apply_overrides(raw: dict, overrides: dict[str, Any], source: str = "<overrides>") -> None:
+    """Set ``section.key`` values (file units) in a raw mapping, in place, rejecting unknown keys."""
+    for path, value in overrides.items():
+        section, _, key = path.partition(".")
+        if section == "planet":
+            raw.setdefault("planet", {})[key] = value
+            continue
+        if section not in _SECTIONS:
+            raise ScenarioError(f"--set {path}={value!r}: unknown section '{section}'; allowed: "
+                                f"{', '.join(['planet', *_SECTIONS])}")
+        keys = {f.metadata["key"] for f in dataclasses.fields(_SECTIONS[section])}
+        if key not in keys:
+            raise ScenarioError(f"--set {path}={value!r}: unknown key '{key}' in section '{section}'; "
+                                f"allowed: {', '.join(sorted(keys))}")
+        raw.setdefault(section, {})[key] = value
+
+
+def _read_raw(path: Path, seen: tuple[Path, ...] = ()) -> dict:
+    if path in seen:
+        raise ScenarioError(f"{path}: 'base' chain loops back to itself")
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read scenario file ({exc.strerror})") from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{path}: a scenario must be a mapping of sections")
+    base = raw.pop("base", None)
+    if base is None:
+        return raw
+    merged = _read_raw((path.parent / base).resolve(), seen + (path,))
+    for key, value in raw.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = {**merged[key], **value}
+        else:
+            merged[key] = copy.deepcopy(value)
+    return merged
+
+
+def resolve_path(name_or_path: str | Path) -> Path:
+    """A scenario file from a path, or a name (with or without ``.yaml``) in ``configs/scenarios``."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p.resolve()
+    for cand in (SCENARIO_DIR / p.name, SCENARIO_DIR / f"{p.name}.yaml"):
+        if cand.is_file():
+            return cand
+    known = ", ".join(sorted(f.stem for f in SCENARIO_DIR.glob("*.yaml")))
+    raise ScenarioError(f"{name_or_path}: no such scenario file; shipped scenarios: {known}")
+
+
+def load_scenario(name_or_path: str | Path | Scenario, overrides: dict[str, Any] | list[str] | None = None
+                  ) -> Scenario:
+    """Load and validate a scenario file (or shipped name), applying ``section.key`` overrides.
+
+    Parameters
+    ----------
+    name_or_path : a path to a YAML file, the name of a file in ``configs/scenarios``, or a
+        :class:`Scenario` (returned with the overrides applied).
+    overrides : ``{"section.key": value}`` in the file's units, or a list of ``"section.key=value"``.
+    """
+    if isinstance(overrides, list):
+        overrides = parse_set(overrides)
+    if isinstance(name_or_path, Scenario):
+        return name_or_path.replace(**(overrides or {})) if overrides else name_or_path
+    path = resolve_path(name_or_path)
+    raw = _read_raw(path)
+    if overrides:
+        apply_overrides(raw, overrides, source=str(path))
+    return from_dict(raw, source=str(path), name=str(raw.get("name", path.stem)))
