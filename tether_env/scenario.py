@@ -189,6 +189,8 @@ class IntegratorConfig:
                               doc="null: derived from the stability limit and step_fraction")
     step_fraction: float = spec("step_fraction", lo=0.0, lo_open=True, hi=1.0, default=0.25,
                                 doc="default step as a fraction of the RK4 stability limit")
+    max_dt_s: float = spec("max_dt_s", lo=0.0, lo_open=True, default=0.1,
+                           doc="accuracy cap on the default step (resolves the drag pulse)")
     rtol: float = spec("rtol", lo=1e-14, hi=1e-2, default=1e-10)
     atol: float = spec("atol", lo=0.0, lo_open=True, hi=1.0, default=1e-6,
                        doc="absolute tolerance relative to each state component's scale")

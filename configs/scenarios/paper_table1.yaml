@@ -58,6 +58,7 @@ integrator:
   method: rk4                      # rk4 (fixed-step numba kernel) | dop853 (scipy reference)
   dt_s: null                       # null: step_fraction x the RK4 stability limit of the model
   step_fraction: 0.25
+  max_dt_s: 0.1                    # accuracy cap on the default step (drag-pulse resolution)
   rtol: 1.0e-10                    # dop853 only
   atol: 1.0e-6                     # dop853 only, relative to each state component's scale
 run:

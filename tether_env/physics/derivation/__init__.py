@@ -1,0 +1,1 @@
+"""Symbolic derivations (sympy) that back the numerical physics kernels."""

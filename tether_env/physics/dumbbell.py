@@ -1,0 +1,477 @@
+"""The 2-D dumbbell tether of section III.A: rigid, extensible and thermal variants.
+
+Generalized coordinates (Fig. 1a): the centre-of-mass radius R and true anomaly theta, the
+in-plane libration angle alpha (from the local vertical, positive with theta, eq. 7) and the
+tether length l. State vector::
+
+    y = [R, theta, alpha, l, Rdot, thetadot, alphadot, ldot, T]
+
+with T the average tether temperature (constant when the thermal model is off).
+
+Equations of motion from the Lagrangian (1) with eq. (2) for m* (derivation reproduced
+symbolically in :mod:`tether_env.physics.derivation.dumbbell_lagrange`). Writing
+phi = theta + alpha, the kinetic energy is diagonal in (R, theta, phi, l), and Lagrange's
+equations (5) become::
+
+    m (Rddot - R thetadot^2)          = Q_R
+    d/dt (m R^2 thetadot)             = Q_theta - Q_alpha
+    d/dt (m* l^2 phidot)              = Q_alpha
+    m* (lddot - l phidot^2)           = Q_l          (extensible; rigid: lddot = 0)
+
+where Q_q = -dV/dq + (drag generalized forces, eq. 8), V the gravitational potential of the two
+end bodies and of the uniform rod plus the elastic energy. Drag acts on n tether elements and the
+two end bodies (eqs. 6, 7, 9). The elastic term is tension-only (a tether cannot push), as in the
+lumped model; in the paper's cases the tether never goes slack, so this changes nothing there.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from scipy.optimize import brentq
+
+from tether_env.physics import atmosphere as atm_mod
+from tether_env.physics import thermal as th
+from tether_env.physics.model import TetherModel
+from tether_env.physics.orbit import hyperbola_state
+
+N_STATE = 9
+AUX_SIZE = 23
+I_R, I_TH, I_AL, I_L, I_RD, I_THD, I_ALD, I_LD, I_T = range(9)
+
+
+class DumbbellParams(NamedTuple):
+    """Kernel-side dumbbell parameters (SI)."""
+
+    mu: float  # gravitational parameter, m^3/s^2
+    m1: float  # probe (body 1) mass, kg
+    m2: float  # orbiter (body 2) mass, kg
+    mt: float  # tether mass, kg
+    m: float  # total mass, kg
+    c1: float  # r1 / l = (m2 + mt/2) / m (OCR fix, physics.md)
+    c2: float  # r2 / l = (m1 + mt/2) / m
+    mstar: float  # eq. (2), kg
+    ea: float  # EA, N
+    ls: float  # unstrained length at T_ref, m
+    rigid: bool  # l held fixed
+    cda1: float  # probe CD * area, m^2
+    cda2: float  # orbiter CD * area, m^2
+    cd_t: float  # tether drag coefficient
+    diameter: float  # tether diameter, m
+    xi_elem: np.ndarray  # x_j / l of the n tether element centres, eq. (6)
+    thermal: bool  # average-temperature thermal model on
+    heat_capacity_per_m: float  # rho_lin * c_m, J/(m K)
+    xi_thermal: float  # coefficient of thermal expansion, 1/K
+    t_ref: float  # reference temperature, K
+
+
+@njit(cache=True)
+def _tether_potential_terms(R, c, s, l, r1, r2, R1, R2, c1, c2):
+    """Lambda = integral of ds/rho over the rod (V_rod = -mu mt Lambda / l) and its partials.
+
+    Two algebraically equal closed forms, picked by the sign of cos(alpha) so that neither
+    cancels catastrophically when the tether is near radial (alpha near 0 or pi), where the
+    printed form ln((R2 + r2 + R c)/(R1 - r1 + R c)) loses all its digits.
+    Returns (Lambda, dLambda/dR, dLambda/dalpha, dLambda/dl).
+    """
+    if c >= 0.0:
+        num = R2 + r2 + R * c
+        den = R1 - r1 + R * c
+        diff = (R2 - R1) + l  # num - den, with R2 - R1 = (R2^2 - R1^2)/(R1 + R2)
+        num_r = (R + r2 * c) / R2 + c
+        den_r = (R - r1 * c) / R1 + c
+        num_a = -R * r2 * s / R2 - R * s
+        den_a = R * r1 * s / R1 - R * s
+    else:
+        # multiply through by the conjugates: N = R^2 s^2 / (R1 + r1 - R c), D = R^2 s^2 / (R2 - r2 - R c)
+        num = R1 + r1 - R * c
+        den = R2 - r2 - R * c
+        diff = l - (R2 - R1)
+        num_r = (R - r1 * c) / R1 - c
+        den_r = (R + r2 * c) / R2 - c
+        num_a = R * r1 * s / R1 + R * s
+        den_a = -R * r2 * s / R2 + R * s
+    lam = math.log1p(diff / den)
+    lam_r = num_r / num - den_r / den
+    lam_a = num_a / num - den_a / den
+    lam_l = c2 / R2 + c1 / R1  # d/dl of the integral = integrand at both ends times their rates
+    return lam, lam_r, lam_a, lam_l
+
+
+@njit(cache=True)
+def _gravity_forces(R, alpha, l, p):
+    """Generalized gravity forces (-dV/dR, -dV/dalpha, -dV/dl) and the potential V, SI."""
+    c = math.cos(alpha)
+    s = math.sin(alpha)
+    r1 = p.c1 * l
+    r2 = p.c2 * l
+    R1 = math.sqrt(R * R + r1 * r1 - 2.0 * R * r1 * c)  # eq. (3)
+    R2 = math.sqrt(R * R + r2 * r2 + 2.0 * R * r2 * c)  # eq. (4)
+    R1_r = (R - r1 * c) / R1
+    R1_a = R * r1 * s / R1
+    R1_l = p.c1 * (r1 - R * c) / R1
+    R2_r = (R + r2 * c) / R2
+    R2_a = -R * r2 * s / R2
+    R2_l = p.c2 * (r2 + R * c) / R2
+    lam, lam_r, lam_a, lam_l = _tether_potential_terms(R, c, s, l, r1, r2, R1, R2, p.c1, p.c2)
+    k1 = p.mu * p.m1 / (R1 * R1)
+    k2 = p.mu * p.m2 / (R2 * R2)
+    kt = p.mu * p.mt / l
+    g_r = -k1 * R1_r - k2 * R2_r + kt * lam_r
+    g_a = -k1 * R1_a - k2 * R2_a + kt * lam_a
+    g_l = -k1 * R1_l - k2 * R2_l + kt * (lam_l - lam / l)
+    v = -p.mu * p.m1 / R1 - p.mu * p.m2 / R2 - kt * lam
+    return g_r, g_a, g_l, v
+
+
+@njit(cache=True)
+def spring_tension(l, T, p):
+    """Tension-only spring force EA/Ls (l - Ls (1 + xi (T - T_ref))), N (eq. 1's elastic term)."""
+    if p.rigid:
+        return 0.0
+    l_rest = p.ls * (1.0 + p.xi_thermal * (T - p.t_ref)) if p.thermal else p.ls
+    stretch = l - l_rest
+    return p.ea / p.ls * stretch if stretch > 0.0 else 0.0
+
+
+@njit(cache=True)
+def _drag_on(px, py, vx, vy, rho, cda, ax, ay, use_sin, omega):
+    """Eq. (9) drag force on one element at (px, py) moving at (vx, vy); (ax, ay) the unit
+    tether axis for the |sin| factor (tether elements), else ``use_sin`` False (end bodies).
+    Returns (Fx, Fy, |v_rel|, |sin|)."""
+    wx = vx + omega * py  # v_rel = v - omega x r, omega along +Z
+    wy = vy - omega * px
+    w = math.sqrt(wx * wx + wy * wy)
+    sin_t = 1.0
+    if use_sin:
+        sin_t = abs(ax * wy - ay * wx) / w if w > 0.0 else 0.0
+    k = -0.5 * rho * cda * w * sin_t
+    return k * wx, k * wy, w, sin_t
+
+
+@njit(cache=True)
+def rhs_kernel(y, p, atm, tp, dydt, aux):
+    """dy/dt of the dumbbell, written into ``dydt``. ``aux`` (length >= AUX_SIZE) receives
+    [Q_R, Q_theta, Q_alpha, Q_l, spring tension, 0, 0, net heating per metre] and scratch."""
+    R = y[I_R]
+    th_ = y[I_TH]
+    al = y[I_AL]
+    l = y[I_L]
+    Rd = y[I_RD]
+    thd = y[I_THD]
+    ald = y[I_ALD]
+    ld = y[I_LD]
+    T = y[I_T]
+    if p.rigid:
+        ld = 0.0
+    phi = th_ + al
+    phid = thd + ald
+    cr, sr = math.cos(th_), math.sin(th_)  # e_r = (cr, sr), e_t = (-sr, cr)
+    ca, sa = math.cos(phi), math.sin(phi)  # e_a = (ca, sa), e_n = (-sa, ca)
+
+    g_r, g_a, g_l, _ = _gravity_forces(R, al, l, p)
+    q_r = g_r
+    q_t = 0.0  # V does not depend on theta (central field)
+    q_a = g_a
+    q_l = g_l - spring_tension(l, T, p)
+
+    # eq. (8): sum of F_j . dR_j/dq over the n + 2 elements (probe, tether elements, orbiter)
+    n = p.xi_elem.shape[0]
+    omega = atm.omega_rad_s
+    heat_in = 0.0
+    fl = aux[8:14]  # scratch views into the caller's buffer: no allocation per call
+    center = aux[14:17]
+    axis = aux[17:20]
+    vrel = aux[20:23]
+    for j in range(n + 2):
+        if j == 0:
+            xi = -p.c1
+        elif j == n + 1:
+            xi = p.c2
+        else:
+            xi = p.xi_elem[j - 1]
+        x = xi * l
+        px = R * cr + x * ca  # eq. (7)
+        py = R * sr + x * sa
+        vx = Rd * cr - R * thd * sr + xi * ld * ca - x * phid * sa
+        vy = Rd * sr + R * thd * cr + xi * ld * sa + x * phid * ca
+        r = math.sqrt(px * px + py * py)
+        rho = atm_mod.density(r, atm)
+        if j == 0:
+            fx, fy, w, sin_t = _drag_on(px, py, vx, vy, rho, p.cda1, ca, sa, False, omega)
+        elif j == n + 1:
+            fx, fy, w, sin_t = _drag_on(px, py, vx, vy, rho, p.cda2, ca, sa, False, omega)
+        else:
+            cda = p.cd_t * p.diameter * l / n  # projected area d l / n (eq. 9)
+            fx, fy, w, sin_t = _drag_on(px, py, vx, vy, rho, cda, ca, sa, True, omega)
+            if p.thermal:
+                center[0] = px
+                center[1] = py
+                center[2] = 0.0
+                axis[0] = ca
+                axis[1] = sa
+                axis[2] = 0.0
+                vrel[0] = vx + omega * py
+                vrel[1] = vy - omega * px
+                vrel[2] = 0.0
+                th.element_fluxes(center, axis, vrel, rho, T, tp, fl)
+                heat_in += fl[0] + fl[1] + fl[2] + fl[3] - fl[5]
+        # dR_j/dR = e_r, dR_j/dtheta = R e_t + x e_n, dR_j/dalpha = x e_n, dR_j/dl = xi e_a
+        f_er = fx * cr + fy * sr
+        f_et = -fx * sr + fy * cr
+        f_en = -fx * sa + fy * ca
+        f_ea = fx * ca + fy * sa
+        q_r += f_er
+        q_t += R * f_et + x * f_en
+        q_a += x * f_en
+        q_l += xi * f_ea
+
+    dydt[I_R] = Rd
+    dydt[I_TH] = thd
+    dydt[I_AL] = ald
+    dydt[I_L] = ld
+    dydt[I_RD] = R * thd * thd + q_r / p.m
+    thdd = (q_t - q_a) / (p.m * R * R) - 2.0 * Rd * thd / R
+    phidd = q_a / (p.mstar * l * l) - 2.0 * ld * phid / l
+    dydt[I_THD] = thdd
+    dydt[I_ALD] = phidd - thdd
+    dydt[I_LD] = 0.0 if p.rigid else l * phid * phid + q_l / p.mstar
+    heat = heat_in / n if p.thermal else 0.0
+    dydt[I_T] = heat / p.heat_capacity_per_m if p.thermal else 0.0
+    aux[0] = q_r
+    aux[1] = q_t
+    aux[2] = q_a
+    aux[3] = q_l
+    aux[4] = spring_tension(l, T, p)
+    aux[7] = heat
+
+
+@njit(cache=True)
+def advance_kernel(y, dt, n_steps, p, atm, tp, work):
+    """Classical RK4, ``n_steps`` steps of ``dt`` in place. ``work``: shape (6, AUX_SIZE).
+    Returns 0, or 1 if the state became non-finite (``y`` then holds the last finite state)."""
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    tmp = work[4]
+    aux = work[5]
+    nst = y.shape[0]
+    k1 = k1[:nst]
+    k2 = k2[:nst]
+    k3 = k3[:nst]
+    k4 = k4[:nst]
+    tmp = tmp[:nst]
+    for _ in range(n_steps):
+        rhs_kernel(y, p, atm, tp, k1, aux)
+        for i in range(nst):
+            tmp[i] = y[i] + 0.5 * dt * k1[i]
+        rhs_kernel(tmp, p, atm, tp, k2, aux)
+        for i in range(nst):
+            tmp[i] = y[i] + 0.5 * dt * k2[i]
+        rhs_kernel(tmp, p, atm, tp, k3, aux)
+        for i in range(nst):
+            tmp[i] = y[i] + dt * k3[i]
+        rhs_kernel(tmp, p, atm, tp, k4, aux)
+        ok = True
+        for i in range(nst):
+            tmp[i] = y[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            if not math.isfinite(tmp[i]):
+                ok = False
+        if not ok:
+            return 1
+        for i in range(nst):
+            y[i] = tmp[i]
+    return 0
+
+
+@njit(cache=True)
+def body_positions(y, p):
+    """Inertial positions (2, 3) of the probe (row 0) and orbiter (row 1)."""
+    out = np.zeros((2, 3))
+    R, th_, al, l = y[I_R], y[I_TH], y[I_AL], y[I_L]
+    phi = th_ + al
+    for k, xi in ((0, -p.c1), (1, p.c2)):
+        out[k, 0] = R * math.cos(th_) + xi * l * math.cos(phi)
+        out[k, 1] = R * math.sin(th_) + xi * l * math.sin(phi)
+    return out
+
+
+@njit(cache=True)
+def end_tensions(y, dydt, p, atm):
+    """Tether tension at the probe and orbiter ends from each end body's equation of motion
+    along the tether axis: m a = F_gravity + F_drag + T (toward the tether). Returns (T1, T2), N."""
+    R, th_, al, l = y[I_R], y[I_TH], y[I_AL], y[I_L]
+    Rd, thd, ald = y[I_RD], y[I_THD], y[I_ALD]
+    ld = 0.0 if p.rigid else y[I_LD]
+    Rdd, thdd = dydt[I_RD], dydt[I_THD]
+    ldd = dydt[I_LD]
+    phi = th_ + al
+    phid = thd + ald
+    cr, sr = math.cos(th_), math.sin(th_)
+    ca, sa = math.cos(phi), math.sin(phi)
+    # components of e_r and e_t along e_a
+    er_a = cr * ca + sr * sa
+    et_a = -sr * ca + cr * sa
+    out = np.empty(2)
+    omega = atm.omega_rad_s
+    for k in range(2):
+        xi = -p.c1 if k == 0 else p.c2
+        mass = p.m1 if k == 0 else p.m2
+        cda = p.cda1 if k == 0 else p.cda2
+        x = xi * l
+        # inertial acceleration along e_a (polar kinematics of R e_r + x e_a)
+        acc_a = (Rdd - R * thd * thd) * er_a + (R * thdd + 2.0 * Rd * thd) * et_a + xi * (ldd - l * phid * phid)
+        px = R * cr + x * ca
+        py = R * sr + x * sa
+        vx = Rd * cr - R * thd * sr + xi * ld * ca - x * phid * sa
+        vy = Rd * sr + R * thd * cr + xi * ld * sa + x * phid * ca
+        r = math.sqrt(px * px + py * py)
+        g = -p.mu * mass / (r * r * r)
+        rho = atm_mod.density(r, atm)
+        fx, fy, _, _ = _drag_on(px, py, vx, vy, rho, cda, ca, sa, False, omega)
+        f_a = g * (px * ca + py * sa) + fx * ca + fy * sa
+        # probe: m1 a = F + T e_a; orbiter: m2 a = F - T e_a
+        out[k] = mass * acc_a - f_a if k == 0 else f_a - mass * acc_a
+    return out
+
+
+class DumbbellModel(TetherModel):
+    """Rigid (``model.kind = rigid``) or extensible (``dumbbell``) straight massive tether."""
+
+    def __init__(self, scenario):
+        super().__init__(scenario)
+        scn = scenario
+        kind = scn.model.kind
+        if kind not in ("rigid", "dumbbell"):
+            raise ValueError(f"model.kind: {kind!r} is not a dumbbell model (rigid or dumbbell)")
+        if scn.approach.inclination_rad != 0.0:
+            raise ValueError("approach.inclination_deg: the dumbbell models are planar; it must be 0 "
+                             "(use model.kind=lumped for an inclined orbit)")
+        self.kind = kind
+        self.rigid = kind == "rigid"
+        m1, m2, mt = scn.probe.mass_kg, scn.orbiter.mass_kg, scn.tether.mass_kg
+        m = m1 + m2 + mt
+        n = scn.model.n_elements
+        j = np.arange(2, n + 2)
+        c1 = (m2 + mt / 2.0) / m
+        self.atm = atm_mod.from_config(scn.atmosphere, scn.planet, Path(scn.source).parent)
+        r0, v0, nu0 = hyperbola_state(self.mu, scn.approach.semi_major_axis_m, scn.approach.eccentricity,
+                                      scn.approach.initial_radius_m)
+        self._r0, self._v0, self._nu0 = r0, v0, nu0
+        self.tp = th.params_from_scenario(scn, r0)
+        self.p = DumbbellParams(
+            mu=self.mu, m1=m1, m2=m2, mt=mt, m=m, c1=c1, c2=(m1 + mt / 2.0) / m,
+            mstar=(m1 + mt / 2.0) * (m2 + mt / 2.0) / m - mt / 6.0,
+            ea=scn.tether.axial_stiffness_N, ls=scn.tether.length_m, rigid=self.rigid,
+            cda1=scn.probe.drag_coefficient * scn.probe.area_m2,
+            cda2=scn.orbiter.drag_coefficient * scn.orbiter.area_m2,
+            cd_t=scn.tether.drag_coefficient, diameter=scn.tether.diameter_m,
+            xi_elem=(2.0 * j - 3.0) / (2.0 * n) - c1,  # eq. (6), OCR fix (physics.md)
+            thermal=bool(scn.thermal.enabled),
+            heat_capacity_per_m=scn.tether.linear_density_kg_m * scn.thermal.specific_heat_J_kg_K,
+            xi_thermal=scn.thermal.expansion_coefficient_per_K,
+            t_ref=self.tp.reference_temperature_K,
+        )
+        self._work = np.zeros((6, AUX_SIZE))
+        self._aux = np.zeros(AUX_SIZE)
+
+    # --- state -------------------------------------------------------------------------------
+    def initial_state(self) -> np.ndarray:
+        scn, p = self.scenario, self.p
+        r0, v0 = self._r0, self._v0
+        R = float(np.linalg.norm(r0))
+        e_r = r0 / R
+        Rd = float(v0 @ e_r)
+        thd = float(np.cross(r0, v0)[2]) / R**2
+        alpha0 = scn.tether.alpha0_rad
+        phid = thd + scn.tether.alphadot0_rad_s
+        L = p.ls
+        l0 = L
+        if not self.rigid and scn.tether.initial_stretch == "equilibrium":
+            # EA/L (l0 - L) = m* l0 phidot^2 - dV_grav/dl  (the quasi-static tension of the spin)
+            def residual(l):
+                g_l = _gravity_forces(R, alpha0, l, p)[2]
+                return p.ea / L * (l - L) - (p.mstar * l * phid**2 + g_l)
+
+            l0 = brentq(residual, L, 1.5 * L, xtol=1e-12, rtol=1e-15)
+        T0 = th.initial_temperature(scn, self.tp)
+        return np.array([R, self._nu0, alpha0, l0, Rd, thd, scn.tether.alphadot0_rad_s, 0.0, T0])
+
+    def state_scale(self) -> np.ndarray:
+        L = self.p.ls
+        return np.array([1e6, 1.0, 1.0, L, 1e3, 1e-3, 1e-2, 1.0, 100.0])
+
+    # --- stepping ------------------------------------------------------------------------------
+    @property
+    def dt_stability_s(self) -> float:
+        """RK4 bound 2 sqrt(2) / omega for the stiffest oscillation: the axial mode
+        omega^2 = EA / (Ls m*) (extensible) or the libration/spin rate (rigid)."""
+        phid = abs(self.scenario.tether.alphadot0_rad_s) + 1e-3
+        omega = max(math.sqrt(self.p.ea / (self.p.ls * self.p.mstar)) if not self.rigid else 0.0, phid)
+        return 2.0 * math.sqrt(2.0) / omega
+
+    def default_dt(self) -> float:
+        """The stability-derived step, capped by ``integrator.max_dt_s`` for accuracy through the
+        drag pulse (the dumbbell's stiffest mode is slow, so accuracy sets its step)."""
+        return min(super().default_dt(), self.scenario.integrator.max_dt_s)
+
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        out = np.empty(N_STATE)
+        rhs_kernel(y, self.p, self.atm, self.tp, out, self._aux)
+        return out
+
+    def advance(self, y: np.ndarray, t: float, dt: float, n_steps: int) -> bool:
+        return advance_kernel(y, dt, n_steps, self.p, self.atm, self.tp, self._work) == 0
+
+    # --- outputs -------------------------------------------------------------------------------
+    def cm_state(self, y):
+        R, th_, Rd, thd = y[I_R], y[I_TH], y[I_RD], y[I_THD]
+        e_r = np.array([math.cos(th_), math.sin(th_), 0.0])
+        e_t = np.array([-math.sin(th_), math.cos(th_), 0.0])
+        return R * e_r, Rd * e_r + R * thd * e_t
+
+    def diagnostics(self, t, y) -> dict:
+        dydt = np.empty(N_STATE)
+        aux = np.zeros(AUX_SIZE)
+        rhs_kernel(y, self.p, self.atm, self.tp, dydt, aux)
+        t1, t2 = end_tensions(y, dydt, self.p, self.atm)
+        bodies = body_positions(y, self.p)
+        R_planet = self.scenario.planet.radius_m
+        thermal = self.p.thermal
+        T = y[I_T] if thermal else math.nan
+        return {
+            "tension_orbiter_N": float(t2),
+            "tension_probe_N": float(t1),
+            "tension_max_N": float(max(t1, t2, aux[4])),
+            "tension_spring_N": float(aux[4]),
+            "temperature_max_K": float(T),
+            "temperature_mean_K": float(T),
+            "probe_altitude_m": float(np.linalg.norm(bodies[0]) - R_planet),
+            "orbiter_altitude_m": float(np.linalg.norm(bodies[1]) - R_planet),
+            "alpha_rad": float(y[I_AL]),
+            "length_m": float(y[I_L]),
+            "length_rate_m_s": float(0.0 if self.rigid else y[I_LD]),
+            "inertia_kg_m2": float(self.p.mstar * y[I_L] ** 2),
+            "heating_W_m": float(aux[7]),
+        }
+
+    def energy(self, y) -> float:
+        p = self.p
+        R, al, l = y[I_R], y[I_AL], y[I_L]
+        Rd, thd, ald = y[I_RD], y[I_THD], y[I_ALD]
+        ld = 0.0 if self.rigid else y[I_LD]
+        kin = 0.5 * p.m * (Rd**2 + R**2 * thd**2) + 0.5 * p.mstar * (ld**2 + l**2 * (thd + ald) ** 2)
+        v_grav = _gravity_forces(R, al, l, p)[3]
+        tension = spring_tension(l, y[I_T], p)
+        elastic = 0.5 * tension**2 * p.ls / p.ea if p.ea > 0 else 0.0
+        return float(kin + v_grav + elastic)
+
+    def angular_momentum(self, y) -> np.ndarray:
+        p = self.p
+        hz = p.m * y[I_R] ** 2 * y[I_THD] + p.mstar * y[I_L] ** 2 * (y[I_THD] + y[I_ALD])
+        return np.array([0.0, 0.0, hz])

@@ -1,0 +1,93 @@
+"""The interface every tether model (rigid, dumbbell, lumped) offers to the drivers.
+
+``simulate``, the Gymnasium environment and the benchmarks only talk to a model through this
+interface, so one driver serves every fidelity and no physics is copied between them.
+
+A model owns its kernel parameters (built once from a :class:`~tether_env.scenario.Scenario`)
+and a flat float64 state vector ``y``. The numba kernels do the work; the class only orchestrates.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import numpy as np
+
+#: Diagnostics every model reports (scalars, SI). Models may add more (profiles as arrays).
+COMMON_DIAGNOSTICS = (
+    "tension_orbiter_N",  # tether tension at the orbiter end
+    "tension_probe_N",  # tether tension at the probe end
+    "tension_max_N",  # largest tension anywhere along the tether at this instant
+    "temperature_max_K",  # hottest tether temperature (NaN when the thermal model is off)
+    "temperature_mean_K",  # mean tether temperature (NaN when the thermal model is off)
+    "probe_altitude_m",  # probe distance from the planet's centre minus the planet's radius
+    "orbiter_altitude_m",
+    "alpha_rad",  # in-plane libration angle of the probe-to-orbiter chord from the local vertical
+    "length_m",  # chord length probe to orbiter
+)
+
+
+class TetherModel(abc.ABC):
+    """Base class: a tether model built from a scenario."""
+
+    #: model name as in ``model.kind``
+    kind: str = ""
+
+    def __init__(self, scenario):
+        self.scenario = scenario
+        self.mu = scenario.planet.mu_m3_s2
+
+    # --- state -------------------------------------------------------------------------------
+    @abc.abstractmethod
+    def initial_state(self) -> np.ndarray:
+        """The state at t = 0 (Table 1 and physics.md's ``tether.initial_stretch``)."""
+
+    @abc.abstractmethod
+    def state_scale(self) -> np.ndarray:
+        """A typical magnitude of each state component (for DOP853's absolute tolerance)."""
+
+    # --- time stepping -------------------------------------------------------------------------
+    @property
+    @abc.abstractmethod
+    def dt_stability_s(self) -> float:
+        """The largest RK4 step that is stable for this discretisation, s."""
+
+    def default_dt(self) -> float:
+        """``integrator.step_fraction`` x the stability limit, s."""
+        return self.scenario.integrator.step_fraction * self.dt_stability_s
+
+    def check_dt(self, dt: float) -> None:
+        """Refuse a step above the RK4 stability limit, naming the limit."""
+        if not np.isfinite(dt) or dt <= 0.0:
+            raise ValueError(f"integrator.dt_s: value {dt!r} must be a positive number of seconds")
+        if dt > self.dt_stability_s:
+            raise ValueError(
+                f"integrator.dt_s: value {dt:.6g} s is above the RK4 stability limit "
+                f"{self.dt_stability_s:.6g} s of the {self.kind} model (highest axial mode); "
+                f"choose dt_s <= {self.dt_stability_s:.6g} s (default {self.default_dt():.6g} s)")
+
+    @abc.abstractmethod
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        """dy/dt (allocates; for scipy's solve_ivp reference integrator)."""
+
+    @abc.abstractmethod
+    def advance(self, y: np.ndarray, t: float, dt: float, n_steps: int) -> bool:
+        """Take ``n_steps`` RK4 steps of ``dt`` in place on ``y``; False if the state became
+        non-finite (the state is then left as it was when that happened)."""
+
+    # --- outputs -----------------------------------------------------------------------------
+    @abc.abstractmethod
+    def cm_state(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Centre-of-mass position and velocity (inertial, m and m/s), each shape (3,)."""
+
+    @abc.abstractmethod
+    def diagnostics(self, t: float, y: np.ndarray) -> dict:
+        """At least :data:`COMMON_DIAGNOSTICS`; arrays for profiles are allowed."""
+
+    @abc.abstractmethod
+    def energy(self, y: np.ndarray) -> float:
+        """Total mechanical energy: kinetic + gravitational + elastic, J."""
+
+    @abc.abstractmethod
+    def angular_momentum(self, y: np.ndarray) -> np.ndarray:
+        """Total angular momentum about the planet's centre, kg m^2/s, shape (3,)."""

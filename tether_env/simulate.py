@@ -1,0 +1,223 @@
+"""``simulate``: fly a scenario from the approach hyperbola through the atmospheric pass.
+
+One driver for every model (rigid, dumbbell, lumped): it steps the model's RK4 kernel (or
+scipy's DOP853 as the reference) in chunks of ``run.output_dt_s``, records the time series and
+stops when the centre of mass is back at its initial radius outbound (plus ``run.settle_time_s``).
+Strength and melting limits are *reported*, not enforced, so paper studies run through; the run
+ends early only on a numerical blow-up or an impact with the surface.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from tether_env.physics.model import TetherModel
+from tether_env.physics.orbit import orbit_elements
+from tether_env.scenario import Scenario, load_scenario
+
+
+def make_model(scenario: Scenario) -> TetherModel:
+    """The tether model named by ``scenario.model.kind``."""
+    kind = scenario.model.kind
+    if kind in ("rigid", "dumbbell"):
+        from tether_env.physics.dumbbell import DumbbellModel
+
+        return DumbbellModel(scenario)
+    if kind == "lumped":
+        from tether_env.physics.lumped import LumpedModel
+
+        return LumpedModel(scenario)
+    raise ValueError(f"model.kind: {kind!r} is not one of 'rigid', 'dumbbell', 'lumped'")
+
+
+@dataclass
+class SimulationResult:
+    """What :func:`simulate` returns: the summary (JSON-ready) and the time series."""
+
+    summary: dict
+    series: dict[str, np.ndarray]
+    scenario: Scenario
+    final_state: np.ndarray = field(repr=False, default=None)
+
+    def save(self, out_dir: str | Path) -> Path:
+        """Write ``timeseries.npz`` (one array per series key, SI units; ``t_s`` first axis)
+        and ``summary.json``; returns the directory."""
+        import json
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(out / "timeseries.npz", **self.series)
+        (out / "summary.json").write_text(json.dumps(self.summary, indent=2) + "\n")
+        return out
+
+
+class Integrator:
+    """Steps a model over successive output intervals with RK4 (fixed step) or DOP853."""
+
+    def __init__(self, model: TetherModel, y0: np.ndarray, method: str, dt: float | None,
+                 rtol: float, atol: float, t_max: float):
+        self.model = model
+        self.y = y0.copy()
+        self.t = 0.0
+        self.method = method
+        if method == "rk4":
+            self.dt = model.default_dt() if dt is None else dt
+            model.check_dt(self.dt)
+        elif method == "dop853":
+            from scipy.integrate import DOP853
+
+            self.dt = math.nan
+            self._solver = DOP853(model.rhs, 0.0, self.y, t_max, rtol=rtol,
+                                  atol=atol * model.state_scale())
+        else:
+            raise ValueError(f"integrator.method: {method!r} is not one of 'rk4', 'dop853'")
+
+    def step_to(self, t_next: float) -> bool:
+        """Advance to ``t_next``; False on a non-finite state or a solver failure."""
+        if self.method == "rk4":
+            # n whole steps then one shorter step: the output grid is hit exactly
+            n = int(math.floor((t_next - self.t) / self.dt * (1.0 + 1e-12)))
+            ok = True
+            if n > 0:
+                ok = self.model.advance(self.y, self.t, self.dt, n)
+            rest = t_next - (self.t + n * self.dt)
+            if ok and rest > 1e-12 * self.dt:
+                ok = self.model.advance(self.y, self.t + n * self.dt, rest, 1)
+            self.t = t_next
+            return ok
+        s = self._solver
+        while s.t < t_next:
+            msg = s.step()
+            if s.status == "failed" or msg is not None:
+                return False
+        self.y = s.dense_output()(t_next) if s.t != t_next else s.y.copy()
+        self.t = t_next
+        return bool(np.all(np.isfinite(self.y)))
+
+
+def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = None,
+             progress: bool = False) -> SimulationResult:
+    """Run ``scenario`` through its atmospheric pass.
+
+    Parameters
+    ----------
+    scenario : a :class:`Scenario`, a path, or the name of a file in ``configs/scenarios``
+    overrides : ``{"section.key": value}`` (file units) or ``["section.key=value", ...]``
+    progress : show a progress bar (tqdm) over simulated time
+    """
+    scn = load_scenario(scenario, overrides)
+    wall0 = time.perf_counter()
+    model = make_model(scn)
+    y = model.initial_state()
+    ig = scn.integrator
+    integ = Integrator(model, y, ig.method, ig.dt_s, ig.rtol, ig.atol, scn.run.max_time_s)
+
+    r_planet = scn.planet.radius_m
+    r_start = scn.approach.initial_radius_m
+    mu = model.mu
+    dt_out = scn.run.output_dt_s
+    rows: list[dict] = []
+
+    def record(t: float, y: np.ndarray) -> dict:
+        r_cm, v_cm = model.cm_state(y)
+        el = orbit_elements(mu, r_cm, v_cm)
+        row = {"t_s": t, "cm_radius_m": float(np.linalg.norm(r_cm)),
+               "cm_altitude_m": float(np.linalg.norm(r_cm) - r_planet),
+               "eccentricity": el["eccentricity"], "specific_energy_J_kg": el["specific_energy_J_kg"],
+               "radial_velocity_m_s": float(r_cm @ v_cm / np.linalg.norm(r_cm))}
+        row.update(model.diagnostics(t, y))
+        rows.append(row)
+        return row
+
+    row = record(0.0, integ.y)
+    outcome = None
+    t_exit = None
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=None, unit="sim-s", desc=f"simulate {scn.name} ({scn.model.kind})")
+    k = 0
+    passed_periapsis = False
+    while True:
+        k += 1
+        t_next = k * dt_out
+        if t_next > scn.run.max_time_s + 1e-9:
+            outcome = "max_time"
+            break
+        ok = integ.step_to(t_next)
+        if bar is not None:
+            bar.update(dt_out)
+        if not ok:
+            outcome = "numerical_failure"
+            break
+        row = record(t_next, integ.y)
+        if row["probe_altitude_m"] <= 0.0 or row["orbiter_altitude_m"] <= 0.0:
+            outcome = "impact"
+            break
+        passed_periapsis = passed_periapsis or row["radial_velocity_m_s"] > 0.0
+        if t_exit is None and passed_periapsis and row["cm_radius_m"] >= r_start:
+            t_exit = t_next
+        if t_exit is not None and t_next >= t_exit + scn.run.settle_time_s - 1e-9:
+            break
+    if bar is not None:
+        bar.close()
+    wall = time.perf_counter() - wall0
+
+    series = _stack(rows)
+    summary = _summary(scn, model, series, integ, outcome, wall)
+    return SimulationResult(summary=summary, series=series, scenario=scn, final_state=integ.y.copy())
+
+
+def _stack(rows: list[dict]) -> dict[str, np.ndarray]:
+    keys = rows[0].keys()
+    return {k: np.asarray([r[k] for r in rows], dtype=float) for k in keys}
+
+
+def _nanmax(a: np.ndarray) -> float | None:
+    a = np.asarray(a, dtype=float)
+    return None if a.size == 0 or np.all(np.isnan(a)) else float(np.nanmax(a))
+
+
+def _summary(scn: Scenario, model: TetherModel, s: dict, integ: Integrator, outcome: str | None,
+             wall: float) -> dict:
+    mu = model.mu
+    r_cm, v_cm = model.cm_state(integ.y)
+    el = orbit_elements(mu, r_cm, v_cm)
+    e_final = el["eccentricity"]
+    captured = bool(e_final < 1.0) and outcome is None
+    if outcome is None:
+        outcome = "captured" if e_final < 1.0 else "escaped"
+    km = 1e-3
+    strength = scn.tether.strength_N
+    max_t = _nanmax(s["tension_max_N"])
+    max_temp = _nanmax(s["temperature_max_K"]) if scn.thermal.enabled else None
+    return {
+        "scenario": scn.name,
+        "model": scn.model.kind,
+        "integrator": integ.method,
+        "dt_s": None if math.isnan(integ.dt) else integ.dt,
+        "outcome": outcome,
+        "captured": captured,
+        "e_min": float(np.min(s["eccentricity"])),
+        "e_final": float(e_final),
+        "periapsis_km": float(el["periapsis_m"] * km),
+        "apoapsis_km": None if el["apoapsis_m"] is None else float(el["apoapsis_m"] * km),
+        "max_tension_N": max_t,
+        "max_tension_orbiter_N": _nanmax(s["tension_orbiter_N"]),
+        "max_tension_probe_N": _nanmax(s["tension_probe_N"]),
+        "min_tension_N": float(np.nanmin(s["tension_probe_N"])),
+        "strength_N": strength,
+        "exceeds_strength": bool(max_t is not None and max_t > strength),
+        "max_temperature_K": max_temp,
+        "melting_temperature_K": scn.tether.melting_temperature_K,
+        "exceeds_melting": bool(max_temp is not None and max_temp > scn.tether.melting_temperature_K),
+        "min_probe_altitude_km": float(np.min(s["probe_altitude_m"]) * km),
+        "sim_time_s": float(s["t_s"][-1]),
+        "wall_time_s": wall,
+    }
