@@ -192,7 +192,7 @@ class IntegratorConfig:
     max_dt_s: float = spec("max_dt_s", lo=0.0, lo_open=True, default=0.1,
                            doc="accuracy cap on the default step (resolves the drag pulse)")
     rtol: float = spec("rtol", lo=1e-14, hi=1e-2, default=1e-10)
-    atol: float = spec("atol", lo=0.0, lo_open=True, hi=1.0, default=1e-6,
+    atol: float = spec("atol", lo=0.0, lo_open=True, hi=1.0, default=1e-12,
                        doc="absolute tolerance relative to each state component's scale")
 
 

@@ -60,7 +60,7 @@ class Integrator:
     """Steps a model over successive output intervals with RK4 (fixed step) or DOP853."""
 
     def __init__(self, model: TetherModel, y0: np.ndarray, method: str, dt: float | None,
-                 rtol: float, atol: float, t_max: float):
+                 rtol: float, atol: float, t_max: float, max_step: float = 1.0):
         self.model = model
         self.y = y0.copy()
         self.t = 0.0
@@ -72,8 +72,10 @@ class Integrator:
             from scipy.integrate import DOP853
 
             self.dt = math.nan
+            # max_step: an adaptive step taken from the smooth approach could otherwise jump
+            # clean over the short drag pulse without any stage sampling it
             self._solver = DOP853(model.rhs, 0.0, self.y, t_max, rtol=rtol,
-                                  atol=atol * model.state_scale())
+                                  atol=atol * model.state_scale(), max_step=max_step)
         else:
             raise ValueError(f"integrator.method: {method!r} is not one of 'rk4', 'dop853'")
 
@@ -115,7 +117,8 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
     model = make_model(scn)
     y = model.initial_state()
     ig = scn.integrator
-    integ = Integrator(model, y, ig.method, ig.dt_s, ig.rtol, ig.atol, scn.run.max_time_s)
+    integ = Integrator(model, y, ig.method, ig.dt_s, ig.rtol, ig.atol, scn.run.max_time_s,
+                       max_step=scn.run.output_dt_s)
 
     r_planet = scn.planet.radius_m
     r_start = scn.approach.initial_radius_m

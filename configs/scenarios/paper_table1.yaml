@@ -60,7 +60,7 @@ integrator:
   step_fraction: 0.25
   max_dt_s: 0.1                    # accuracy cap on the default step (drag-pulse resolution)
   rtol: 1.0e-10                    # dop853 only
-  atol: 1.0e-6                     # dop853 only, relative to each state component's scale
+  atol: 1.0e-12                    # dop853 only, relative to each state component's scale
 run:
   output_dt_s: 1.0                 # time-series sampling
   settle_time_s: 0.0               # extra time after the centre of mass is back at r0 outbound

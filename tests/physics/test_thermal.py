@@ -17,8 +17,8 @@ from tether_env.constants import STEFAN_BOLTZMANN
 from tether_env.physics import thermal as th
 from tether_env.physics.orbit import hyperbola_state
 from tether_env.physics.thermal import (
-    ALBEDO,
     AERO,
+    ALBEDO,
     COND,
     FLUX_NAMES,
     IR,
@@ -111,7 +111,8 @@ def test_view_factor_far_field_series():
     for x in (1e-1, 3e-2, 1.01e-2, 1e-2, 0.99e-2, 1e-3, 1e-5):
         f = view_factor(R_MARS / x, R_MARS)
         lead = 2.0 / (3.0 * math.pi) * x**3
-        assert f / lead == pytest.approx(1.0 + 0.3 * x * x + (9.0 / 56.0) * x**4, rel=0.2 * x**6 + 2e-14)  # next term (5/48) x^6
+        # truncated after (9/56) x^4; the next term is (5/48) x^6
+        assert f / lead == pytest.approx(1.0 + 0.3 * x * x + (9.0 / 56.0) * x**4, rel=0.2 * x**6 + 2e-14)
     # the series branch (x < 0.01) and the closed form agree where they meet
     x = 0.01
     closed = (math.asin(x) - x * math.sqrt(1.0 - x * x)) / math.pi

@@ -260,7 +260,9 @@ def mean_absorbed_flux(center, tp: ThermalParams) -> float:
     sx, sy, sz = _sun_unit(tp)
     r = float(np.linalg.norm(center))
     f = view_factor(r, tp.planet_radius_m)
-    q_solar = 0.0 if in_shadow(center, tp) else d * tp.solar_absorptivity * tp.solar_constant_W_m2 * MEAN_ABS_SIN
+    q_solar = 0.0
+    if not in_shadow(center, tp):
+        q_solar = d * tp.solar_absorptivity * tp.solar_constant_W_m2 * MEAN_ABS_SIN
     q_ir = math.pi * d * tp.ir_absorptivity * STEFAN_BOLTZMANN * f * tp.planet_temperature_K**4
     cos_psi = (center[0] * sx + center[1] * sy + center[2] * sz) / r if r > 0.0 else 0.0
     q_albedo = 0.0
@@ -340,10 +342,20 @@ def initial_temperature(scn, tp: ThermalParams) -> float:
     return float(tp.reference_temperature_K if t0 is None else t0)
 
 
-def _relaxation_primitive(x: float) -> float:
-    """``F(x) = artanh(x) + atan(x)``, with ``artanh(x) = 0.5 ln|(1 + x)/(1 - x)|`` (the acoth
-    branch for x > 1): ``dF/dx = 1/(1 - x^2) + 1/(1 + x^2) = 2/(1 - x^4)``."""
-    return 0.5 * (math.log1p(x) - math.log(abs(1.0 - x))) + math.atan(x)
+def _relaxation_primitive_below(x: float) -> float:
+    """``F(x) = artanh(x) + atan(x)`` for ``0 <= x < 1``: ``dF/dx = 2/(1 - x^4)``."""
+    return math.atanh(x) + math.atan(x)
+
+
+def _relaxation_primitive_above(u: float) -> float:
+    """``G(u) = artanh(u) - atan(u)``, ``u = 1/x < 1``, so that ``F(x) = pi/2 + G(1/x)`` above
+    equilibrium (``artanh(x) -> acoth(x) = artanh(1/x)``, ``atan(x) = pi/2 - atan(1/x)``).
+    Dropping the constant pi/2 avoids cancellation when T >> Te. For small u the difference
+    artanh(u) - atan(u) = 2 (u^3/3 + u^7/7 + u^11/11 + ...) is summed as a series."""
+    if u < 0.1:
+        u4 = u**4
+        return 2.0 * u**3 * (1.0 / 3.0 + u4 * (1.0 / 7.0 + u4 * (1.0 / 11.0 + u4 * (1.0 / 15.0 + u4 / 19.0))))
+    return math.atanh(u) - math.atan(u)
 
 
 def relaxation_time(T0: float, T: float, q_in: float, tp: ThermalParams) -> float:
@@ -353,7 +365,8 @@ def relaxation_time(T0: float, T: float, q_in: float, tp: ThermalParams) -> floa
     eq. (25) reads ``C dT/dt = b (Te^4 - T^4)``, ``C = rho_lin c_m``, ``Te = (q_in / b)^(1/4)``.
     Partial fractions, ``1/(Te^4 - T^4) = [1/(Te^2 - T^2) + 1/(Te^2 + T^2)] / (2 Te^2)``, give
     ``t = C / (2 b Te^3) [F(T/Te) - F(T0/Te)]``, ``F(x) = artanh(x) + atan(x)`` (acoth branch
-    above Te). With ``q_in = 0``: ``t = C / (3 b) (T^-3 - T0^-3)``.
+    above Te, evaluated as ``F(x) = pi/2 + artanh(1/x) - atan(1/x)``, which keeps full precision
+    when T >> Te and tends to the ``q_in = 0`` law ``t = C / (3 b) (T^-3 - T0^-3)``).
 
     Parameters
     ----------
@@ -375,4 +388,8 @@ def relaxation_time(T0: float, T: float, q_in: float, tp: ThermalParams) -> floa
     if T0 == Te or T == Te or (T0 - Te) * (T - Te) < 0.0:
         raise ValueError(f"relaxation_time: T0 = {T0!r} K and T = {T!r} K must lie strictly on the "
                          f"same side of the equilibrium temperature {Te!r} K")
-    return C / (2.0 * b * Te**3) * (_relaxation_primitive(T / Te) - _relaxation_primitive(T0 / Te))
+    if T < Te:
+        dF = _relaxation_primitive_below(T / Te) - _relaxation_primitive_below(T0 / Te)
+    else:
+        dF = _relaxation_primitive_above(Te / T) - _relaxation_primitive_above(Te / T0)
+    return C / (2.0 * b * Te**3) * dF
