@@ -6,8 +6,8 @@ coordinates ``q = (R, theta, alpha, l)``, applies Lagrange's equations (5) with 
 forces ``Q_q`` of eq. (8) left as symbols, and solves the linear system for the accelerations.
 Run ``python -m tether_env.physics.derivation.dumbbell_lagrange`` to print the result.
 
-Model (with the OCR fixes of ``docs``/``physics.md``)
------------------------------------------------------
+Model (with the OCR fixes of the design notes, ``physics.md``, "Dumbbell model")
+-------------------------------------------------------------------------------
 ``m = m1 + m2 + mt``; ``r1 = (m2 + mt/2) l / m`` and ``r2 = (m1 + mt/2) l / m`` put mass 1 (the
 probe) at ``s = -r1`` and mass 2 (the orbiter) at ``s = +r2`` along the tether axis, measured
 from the centre of mass (``r1 + r2 = l``; the uniform rod from ``-r1`` to ``r2`` has its own centre
@@ -36,20 +36,24 @@ the ends are ``ln(R2 + r2 + R cos alpha)`` and ``ln(R1 - r1 + R cos alpha)``, so
 
 and the Lagrangian ``L = T - V`` contains ``-mu (mt/l) ln[(R1 - r1 + R cos alpha)/(R2 + r2 + R cos
 alpha)]``: **the printed eq. (1) has the correct sign and form** (only its ``r1``/``r2``
-definitions are OCR-garbled).  :func:`verify_tether_potential` checks this against
-``scipy.integrate.quad`` (relative error ~1e-16), and ``tests/physics/test_dumbbell_derivation.py``
-does so at random states.
+definitions are OCR-garbled).  :func:`verify_tether_potential` checks both closed forms against
+``scipy.integrate.quad`` at a few states (focal form ~1e-16, printed form <= 3e-13 relative), and
+``tests/physics/test_dumbbell_derivation.py`` does so at random states, near-radial ones included.
 
-The printed form is, however, numerically poor near a radial tether: at ``alpha = pi`` both the
-numerator and the denominator vanish (0/0), and close to it they are small differences of numbers of
-size ``R`` (about 1e-10 relative error at ``|sin alpha| = 1e-3``).  The derivation therefore uses the
+The printed form is, however, numerically poor near a radial tether with the probe (mass 1) on the
+planet side, ``alpha`` near ``pi``: there both the numerator and the denominator are differences of
+numbers of size ``R`` that vanish like ``R sin^2(alpha)/2`` (0/0 at ``alpha = pi``).  At the Mars
+state ``R = 3400 km, l = 20 km`` its relative error is 3e-8 at ``pi - alpha = 1e-3``, 2 % at 1e-6
+and NaN at ``pi``; near ``alpha = 0`` it is fine (1e-14).  The derivation therefore uses the
 equivalent focal form (the equipotentials of a segment are ellipses with foci at its ends)
 
     (R1 - r1 + R cos alpha)/(R2 + r2 + R cos alpha) = (R1 + R2 - l)/(R1 + R2 + l),
     V_t = -mu (mt/l) ln[(R1 + R2 + l)/(R1 + R2 - l)] = -2 mu (mt/l) atanh(l / (R1 + R2)),
 
 which is exact for every ``alpha`` and well conditioned whenever the planet's centre is off the
-tether (``R1 + R2 > l``).  :func:`verify_tether_identity` proves the identity symbolically.
+tether (``R1 + R2 > l``).  :func:`verify_tether_identity` proves the identity symbolically.  So
+``derive()["lagrangian"]`` contains ``+2 mu (mt/l) atanh(l/(R1 + R2))``, which *is* eq. (1)'s
+``-mu (mt/l) ln[...]``; :func:`tether_log_printed` gives the printed form for comparison.
 
 The rigid variant drops the ``l`` equation: ``l`` becomes a constant parameter, ``ldot = 0`` and the
 (then constant) elastic energy is left out.  Because the mass matrix is block diagonal in
@@ -76,6 +80,9 @@ _theta, _alpha = sp.symbols("theta alpha", real=True)
 _Rd, _thd, _ald, _ld = sp.symbols("Rdot thetadot alphadot ldot", real=True)
 _Rdd, _thdd, _aldd, _ldd = sp.symbols("Rddot thetaddot alphaddot lddot", real=True)
 _QR, _Qth, _Qal, _Ql = sp.symbols("Q_R Q_theta Q_alpha Q_l", real=True)
+
+_M_SYM, _MSTAR_SYM = sp.Symbol("m", positive=True), sp.Symbol("m*", positive=True)
+_r1s, _r2s, _R1s, _R2s = sp.symbols("r1 r2 R1 R2", positive=True)
 
 _PARAMS = (_m1, _m2, _mt, _mu, _EA, _Ls, _xi, _dT)
 _Q = (_R, _theta, _alpha, _l)
@@ -116,8 +123,9 @@ def tether_log_focal(R=_R, alpha=_alpha, l=_l):
     return -2 * sp.atanh(l / (R1 + R2))
 
 
-def _kinetic(R, alpha, l, Rd, thd, ald, ld):
-    m, mstar, *_ = _geometry(R, alpha, l)
+def _kinetic(R, alpha, l, Rd, thd, ald, ld, m=None, mstar=None):
+    if m is None:
+        m, mstar, *_ = _geometry(R, alpha, l)
     return (m * (Rd**2 + R**2 * thd**2) / 2 + mstar * ld**2 / 2
             + mstar * l**2 * (thd + ald) ** 2 / 2)
 
@@ -131,16 +139,66 @@ def _potential(R, alpha, l, rigid):
     return V
 
 
+def _compact_forms(rigid: bool, T_abbrev):
+    """L and dV/dq written with the intermediate symbols m, m*, r1, r2, R1, R2 (for printing).
+
+    The gradients use the chain rule through R1(R, alpha, l), R2(R, alpha, l) with
+    dr_i/dl = r_i/l and hand-written partials V_R1 = dV/dR1, V_R2 = dV/dR2; the tests check them
+    against the direct sympy derivation."""
+    ca, sa = sp.cos(_alpha), sp.sin(_alpha)
+    S = _R1s + _R2s
+    V_c = -_mu * _m1 / _R1s - _mu * _m2 / _R2s - 2 * _mu * _mt / _l * sp.atanh(_l / S)
+    if not rigid:
+        V_c += _EA / (2 * _Ls) * (_l - _Ls * (1 + _xi * _dT)) ** 2
+    # dV/dR1, dV/dR2 and the explicit dV/dl, written out (d atanh(x)/dx = 1/(1 - x^2)).
+    VR1, VR2 = sp.Symbol("V_R1"), sp.Symbol("V_R2")
+    tether = 2 * _mu * _mt / (S**2 - _l**2)
+    partials = {VR1: _mu * _m1 / _R1s**2 + tether, VR2: _mu * _m2 / _R2s**2 + tether}
+    explicit_l = (2 * _mu * _mt / _l**2 * sp.atanh(_l / S) - 2 * _mu * _mt * S / (_l * (S**2 - _l**2)))
+    if not rigid:
+        explicit_l += _EA / _Ls * (_l - _Ls * (1 + _xi * _dT))
+    dR1 = {_R: (_R - _r1s * ca) / _R1s, _alpha: _R * _r1s * sa / _R1s,
+           _l: (_r1s - _R * ca) * _r1s / (_l * _R1s)}
+    dR2 = {_R: (_R + _r2s * ca) / _R2s, _alpha: -_R * _r2s * sa / _R2s,
+           _l: (_r2s + _R * ca) * _r2s / (_l * _R2s)}
+    coords = (_R, _alpha) if rigid else (_R, _alpha, _l)
+    grads = {sp.Symbol(f"V_{c.name}"): VR1 * dR1[c] + VR2 * dR2[c] + (explicit_l if c is _l else 0)
+             for c in coords}
+    m_expr = _m1 + _m2 + _mt
+    definitions = [  # apply in this order to get back to the base symbols
+        grads,
+        partials,
+        {_R1s: sp.sqrt(_R**2 + _r1s**2 - 2 * _R * _r1s * ca),
+         _R2s: sp.sqrt(_R**2 + _r2s**2 + 2 * _R * _r2s * ca)},
+        {_r1s: (_m2 + _mt / 2) * _l / _M_SYM, _r2s: (_m1 + _mt / 2) * _l / _M_SYM},
+        {_MSTAR_SYM: (_m1 + _mt / 2) * (_m2 + _mt / 2) / _M_SYM - _mt / 6},
+        {_M_SYM: m_expr},
+    ]
+    return T_abbrev - V_c, definitions
+
+
+def expand_abbreviations(expr, d: dict):
+    """Replace the compact symbols (V_q, V_R1, V_R2, R1, R2, r1, r2, m*, m) of ``derive()``'s
+    ``*_abbreviated`` entries by their definitions, giving an expression in the base symbols."""
+    for sub in d["definitions"]:
+        expr = expr.xreplace(sub)
+    return expr
+
+
 def _derive(rigid: bool):
     t0 = time.perf_counter()
     n = 3 if rigid else 4
     q, qd, qdd, gf = _Q[:n], _QD[:n], _QDD[:n], _GF[:n]
     ld = sp.Integer(0) if rigid else _ld
+    m_expr, mstar_expr, *_ = _geometry(_R, _alpha, _l)
     T = _kinetic(_R, _alpha, _l, _Rd, _thd, _ald, ld)
     V = _potential(_R, _alpha, _l, rigid)
     L = T - V
+    # The same kinetic energy with m and m* kept as symbols, for a compact solve.
+    T_abbrev = _kinetic(_R, _alpha, _l, _Rd, _thd, _ald, ld, _M_SYM, _MSTAR_SYM)
+    abbrev = {_M_SYM: m_expr, _MSTAR_SYM: mstar_expr}
 
-    # Lagrange's equations with q(t) as functions of time, then back to plain symbols.
+    # Lagrange's equations (5) with q(t) as functions of time, then back to plain symbols.
     t = sp.Symbol("t")
     funcs = [sp.Function(s.name)(t) for s in q]
     to_t = {**dict(zip(q, funcs, strict=True)),
@@ -148,23 +206,28 @@ def _derive(rigid: bool):
     back = {**{f.diff(t, 2): a for f, a in zip(funcs, qdd, strict=True)},
             **{f.diff(t): d for f, d in zip(funcs, qd, strict=True)},
             **dict(zip(funcs, q, strict=True))}
-    Lt = L.xreplace(to_t)
-    equations = []
-    for f in funcs:
-        lhs = sp.diff(Lt, f.diff(t)).diff(t) - sp.diff(Lt, f)
-        equations.append(lhs.xreplace(back))
-    equations = [sp.Eq(e, g) for e, g in zip(equations, gf, strict=True)]
 
-    # Linear in the accelerations: M qdd + h = Q  ->  qdd = M^-1 (Q - h).
-    lhs = sp.Matrix([e.lhs for e in equations])
-    M = lhs.jacobian(qdd).applyfunc(sp.factor)
-    h = lhs.xreplace(dict.fromkeys(qdd, 0))
-    Minv = M.inv().applyfunc(sp.factor)
-    b = sp.Matrix(gf) - h
-    acc = {a: sp.expand(sum(Minv[i, k] * b[k] for k in range(n)), deep=False)
-           for i, a in enumerate(qdd)}
-    # Tidy the velocity (inertial) part, leave the long potential gradients unexpanded.
-    acc = {a: sp.collect(e, list(gf), sp.factor) for a, e in acc.items()}
+    def lagrange(expr):
+        et = expr.xreplace(to_t)
+        return [(sp.diff(et, f.diff(t)).diff(t) - sp.diff(et, f)).xreplace(back) for f in funcs]
+
+    equations = [sp.Eq(e, g) for e, g in zip(lagrange(L), gf, strict=True)]
+
+    # V does not depend on the rates, so each equation reads M qdd + h(q, qdot) + dV/dq = Q_q.
+    # Solve with m, m* and the gradients dV/dq as placeholder symbols (keeps the algebra small),
+    # then insert their definitions: qdd = M^-1 (Q - h - dV/dq).
+    inertial = sp.Matrix([sp.expand(e) for e in lagrange(T_abbrev)])
+    M_abbrev = inertial.jacobian(qdd)
+    h = inertial.xreplace(dict.fromkeys(qdd, 0))
+    G = sp.Matrix([sp.Symbol(f"V_{s.name}") for s in q])
+    gradient = {g: sp.diff(V, s) for g, s in zip(G, q, strict=True)}
+    G = G.xreplace({g: 0 for g, e in gradient.items() if e == 0})  # V does not depend on theta
+    gradient = {g: e for g, e in gradient.items() if e != 0}
+    L_compact, definitions = _compact_forms(rigid, T_abbrev)
+    Minv = M_abbrev.inv().applyfunc(sp.factor)
+    acc_abbrev = (Minv * (sp.Matrix(gf) - h - G)).applyfunc(
+        lambda e: sp.collect(sp.expand(e), list(gf) + list(G) + list(qd), sp.factor))
+    acc = {a: acc_abbrev[i].xreplace(gradient).xreplace(abbrev) for i, a in enumerate(qdd)}
     symbols = dict(SYMBOLS)
     if rigid:
         for k in ("ldot", "lddot", "Q_l"):
@@ -174,8 +237,12 @@ def _derive(rigid: bool):
         "kinetic": T,
         "potential": V,
         "equations": equations,
-        "mass_matrix": M,
+        "mass_matrix": M_abbrev.xreplace(abbrev),
         "accelerations": acc,
+        "lagrangian_abbreviated": L_compact,
+        "mass_matrix_abbreviated": M_abbrev,
+        "accelerations_abbreviated": {a: acc_abbrev[i] for i, a in enumerate(qdd)},
+        "definitions": definitions,
         "coordinates": list(q),
         "symbols": symbols,
         "rigid": rigid,
@@ -192,9 +259,13 @@ def derive(rigid: bool = False) -> dict:
     """The derivation as sympy expressions (cached).
 
     Returns a dict with ``"lagrangian"`` (L = T - V, tether term in the focal form, identical to
-    eq. 1), ``"kinetic"``, ``"potential"``, ``"equations"`` (the Lagrange equations as
+    eq. 1), ``"kinetic"`` (T), ``"potential"`` (V), ``"equations"`` (the Lagrange equations as
     ``sympy.Eq(d/dt dL/dqdot - dL/dq, Q_q)``), ``"mass_matrix"``, ``"accelerations"`` (dict
-    acceleration symbol -> expression in q, qdot, the parameters and the Q_q), ``"coordinates"``,
+    acceleration symbol -> expression in q, qdot, the parameters and the Q_q), the compact
+    ``"mass_matrix_abbreviated"`` and ``"accelerations_abbreviated"`` in the symbols ``m``, ``m*``
+    and ``V_q = dV/dq`` (and ``"lagrangian_abbreviated"`` in ``m, m*, R1, R2``), with their
+    definitions in ``"definitions"`` (a list of substitution dicts, applied in order by
+    :func:`expand_abbreviations`), ``"coordinates"``,
     ``"symbols"`` (name -> symbol: the ``PARAM_NAMES``, ``R theta alpha l``, ``Rdot ...``,
     ``Rddot ...``, ``Q_R ...``) and ``"seconds"`` (wall time of the first, uncached derivation).
     With ``rigid=True`` the coordinates are ``(R, theta, alpha)``, ``l`` is a parameter.
@@ -309,7 +380,7 @@ def tether_potential_quadrature(params, R, alpha, l):
     r1, r2 = _r12(params, l)
     c = math.cos(alpha)
     val, _ = quad(lambda s: 1.0 / math.sqrt(R * R + s * s + 2.0 * R * s * c), -r1, r2,
-                  epsabs=0.0, epsrel=1e-14, limit=200)
+                  epsabs=0.0, epsrel=1e-13, limit=200)
     return -mu * mt / l * val
 
 
@@ -343,7 +414,7 @@ def verify_tether_identity() -> sp.Expr:
     return sp.simplify(sp.expand(expr))
 
 
-def verify_inertia() -> sp.Expr:
+def verify_inertia() -> tuple[sp.Expr, sp.Expr]:
     """Symbolic check that m* l^2 is the moment of inertia of the bodies and the uniform rod about
     the centre of mass, and that the centre of mass is at s = 0.  Returns (I - m* l^2, s_cm)."""
     s = sp.Symbol("s", real=True)
@@ -354,44 +425,29 @@ def verify_inertia() -> sp.Expr:
     return sp.simplify(inertia - mstar * _l**2), sp.simplify(first)
 
 
-def _abbreviated(d):
-    """Accelerations with the potential gradients written as dV/dq symbols (for printing)."""
-    n = len(d["coordinates"])
-    V = d["potential"]
-    grads = {sp.Symbol(f"V_{q.name}"): sp.diff(V, q) for q in d["coordinates"]}
-    lhs = sp.Matrix([e.lhs for e in d["equations"]])
-    M = d["mass_matrix"]
-    h = lhs.xreplace(dict.fromkeys(_QDD[:n], 0))
-    # h = (inertial part) + dV/dq; swap the gradient for its symbol.
-    h = sp.Matrix([sp.expand(h[i] - g) + sym for i, (sym, g) in enumerate(grads.items())])
-    b = sp.Matrix(_GF[:n]) - h
-    acc = (M.inv() * b).applyfunc(sp.factor)
-    return {a: acc[i] for i, a in enumerate(_QDD[:n])}, grads
-
-
 def main() -> None:
     t0 = time.perf_counter()
+    pp = functools.partial(sp.pprint, use_unicode=True, wrap_line=False)
     print(__doc__.split("\n\n")[0])
-    print("\nTether gravity term: |closed form - quadrature| / |quadrature| = "
-          f"{verify_tether_potential():.2e}  (printed eq. 1 sign is correct)")
+    print("\nTether gravity term: max |closed form - quadrature| / |quadrature| = "
+          f"{verify_tether_potential():.2e}; the printed eq. (1) sign is correct.")
     print("Focal-form identity residual:", verify_tether_identity())
-    print("Inertia check (I - m* l^2, centre of mass):", verify_inertia())
+    print("Inertia check (I_cm - m* l^2, first moment about the centre of mass):", verify_inertia())
     for rigid in (False, True):
         d = derive(rigid)
         name = "RIGID (l constant)" if rigid else "EXTENSIBLE"
-        print(f"\n{'=' * 30} {name} dumbbell, derived in {d['seconds']:.2f} s {'=' * 30}")
+        print(f"\n{'=' * 24} {name} dumbbell, derived in {d['seconds']:.2f} s {'=' * 24}")
         print("\nLagrangian L = T - V:")
-        sp.pprint(d["lagrangian"], use_unicode=True, wrap_line=False)
+        pp(sp.Eq(sp.Symbol("L"), d["lagrangian_abbreviated"]))
         print("\nMass matrix:")
-        sp.pprint(d["mass_matrix"], use_unicode=True)
-        acc, grads = _abbreviated(d)
+        pp(d["mass_matrix_abbreviated"])
         print("\nAccelerations (V_q = dV/dq):")
-        for a, e in acc.items():
-            sp.pprint(sp.Eq(a, e), use_unicode=True, wrap_line=False)
-        if not rigid:
-            print("\nPotential gradients:")
-            for sym, g in grads.items():
-                sp.pprint(sp.Eq(sym, g), use_unicode=True, wrap_line=False)
+        for a, e in d["accelerations_abbreviated"].items():
+            pp(sp.Eq(a, e))
+        print("\nwhere")
+        for sub in d["definitions"]:
+            for sym, e in sub.items():
+                pp(sp.Eq(sym, e))
     print(f"\nTotal {time.perf_counter() - t0:.2f} s")
 
 

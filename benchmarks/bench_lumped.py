@@ -1,0 +1,139 @@
+"""Benchmark of the lumped-mass tether kernels (a script, not a test): prints figures.
+
+    python benchmarks/bench_lumped.py [--quick]
+
+Figures, for the paper's 30 masses at a state near periapsis (t = 280 s, drag active):
+
+* ns per RHS call, thermal off (paper_calibrated, lumped) and on (paper_thermal), timed inside a
+  jitted loop (the kernel alone) and from Python (``rhs_kernel`` called per call: what scipy pays);
+* ns per RK4 step and per bead-step (step time / n);
+* the numpy RHS (``rhs_numpy``) in the same run, and the ratio numpy / jitted;
+* wall and CPU time of advancing paper_thermal (lumped) from t = 0 to 600 s at the default step
+  in one ``advance`` call, and its multiple of real time (paper_calibrated too, for comparison).
+
+Acceptance targets (the issue): jitted RHS >= 50x faster than numpy; the 600 s pass >= 5000x real
+time. Every time is the best of several repeats; CPU (process) time is reported beside wall time
+because the development machine is shared. Run with OPENBLAS_NUM_THREADS=1 to keep numpy's BLAS
+threads from spinning beside the kernel.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from numba import njit  # noqa: E402
+
+from tether_env.physics import lumped as lm  # noqa: E402
+from tether_env.scenario import load_scenario  # noqa: E402
+
+
+@njit(cache=True)
+def _rhs_loop(y, p, atm, tp, dydt, tension, fluxes, ws, n_calls):
+    for _ in range(n_calls):
+        lm.rhs_core(y, p, atm, tp, dydt, tension, fluxes, ws)
+
+
+def _best(fn, repeats):
+    """Best (wall, cpu) seconds of ``repeats`` calls of ``fn``."""
+    wall = cpu = np.inf
+    for _ in range(repeats):
+        w0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        wall = min(wall, time.perf_counter() - w0)
+        cpu = min(cpu, time.process_time() - c0)
+    return wall, cpu
+
+
+def _state_near_periapsis(model, t=280.0):
+    y = model.initial_state()
+    dt = model.default_dt()
+    n = int(round(t / dt))
+    model.advance(y, 0.0, dt, n)
+    return y
+
+
+def bench_rhs(name, model, quick):
+    y = _state_near_periapsis(model)
+    n = model.n
+    p, atm, tp = model.p, model.atm, model.tp
+    dydt, ten, flux = np.empty(model.n_state), np.empty(n - 1), np.empty((n - 1, 6))
+    ws = lm.make_scratch(n)
+    calls = 20_000 if quick else 200_000
+    _rhs_loop(y, p, atm, tp, dydt, ten, flux, ws, 10)  # compile / warm up
+    w, c = _best(lambda: _rhs_loop(y, p, atm, tp, dydt, ten, flux, ws, calls), 5)
+    kern = c / calls
+
+    py_calls = 2_000 if quick else 20_000
+
+    def from_python():
+        for _ in range(py_calls):
+            lm.rhs_kernel(y, p, atm, tp, dydt, ten, flux)
+
+    lm.rhs_kernel(y, p, atm, tp, dydt, ten, flux)
+    _, cpy = _best(from_python, 3)
+    disp = cpy / py_calls
+
+    np_calls = 200 if quick else 2_000
+
+    def numpy_loop():
+        for _ in range(np_calls):
+            lm.rhs_numpy(y, p, atm, tp)
+
+    numpy_loop()
+    _, cnp = _best(numpy_loop, 3)
+    tnp = cnp / np_calls
+
+    steps = 2_000 if quick else 20_000
+    work = lm.make_work(n)
+    dt = model.default_dt()
+    yy = y.copy()
+    lm.advance_kernel(yy, dt, 2, p, atm, tp, work)
+    _, cst = _best(lambda: lm.advance_kernel(y.copy(), dt, steps, p, atm, tp, work), 3)
+    step = cst / steps
+    print(f"{name:<32s} RHS (jitted loop) {kern * 1e9:8.0f} ns   from Python {disp * 1e9:8.0f} ns   "
+          f"numpy {tnp * 1e6:8.1f} us   numpy/jitted {tnp / kern:6.0f}x   "
+          f"RK4 step {step * 1e6:6.2f} us = {step / n * 1e9:5.0f} ns per bead-step")
+    return kern, tnp
+
+
+def bench_pass(name, model, t_end=600.0):
+    y0 = model.initial_state()
+    dt = model.default_dt()
+    n_steps = int(round(t_end / dt))
+    model.advance(y0.copy(), 0.0, dt, 2)  # compile / warm up
+    w, c = _best(lambda: model.advance(y0.copy(), 0.0, dt, n_steps), 3)
+    print(f"{name:<32s} 0 -> {t_end:g} s, dt {dt:.5f} s, {n_steps} steps in one advance call: "
+          f"wall {w:.3f} s ({t_end / w:6.0f}x real time), CPU {c:.3f} s ({t_end / c:6.0f}x real time)")
+    return t_end / c
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions")
+    args = ap.parse_args()
+    cpu = platform.processor() or platform.machine()
+    print(f"python {platform.python_version()}, numpy {np.__version__}, {cpu}, {os.cpu_count()} CPUs, "
+          f"load average {os.getloadavg()[0]:.2f}")
+    cold = lm.LumpedModel(load_scenario("paper_calibrated", {"model.kind": "lumped"}))
+    hot = lm.LumpedModel(load_scenario("paper_thermal"))
+    print(f"n = {cold.n} masses; default dt = {cold.default_dt():.5f} s "
+          f"(stability limit {cold.dt_stability_s:.5f} s x step_fraction "
+          f"{cold.scenario.integrator.step_fraction:g})")
+    k0, n0 = bench_rhs("paper_calibrated (thermal off)", cold, args.quick)
+    k1, n1 = bench_rhs("paper_thermal (thermal on)", hot, args.quick)
+    x0 = bench_pass("paper_calibrated (thermal off)", cold)
+    x1 = bench_pass("paper_thermal (thermal on)", hot)
+    print("targets: RHS >= 50x numpy: "
+          f"{'met' if min(n0 / k0, n1 / k1) >= 50 else 'MISSED'} ({n0 / k0:.0f}x off, {n1 / k1:.0f}x on); "
+          f"paper_thermal pass >= 5000x real time: {'met' if x1 >= 5000 else 'MISSED'} ({x1:.0f}x; "
+          f"thermal off {x0:.0f}x)")
+
+
+if __name__ == "__main__":
+    main()
