@@ -1,0 +1,11 @@
+"""tether-aerocapture: simulator and reinforcement-learning environment for tethered aerocapture.
+
+``import tether_env`` gives the scenario loader and the simulate API; the physics kernels live in
+:mod:`tether_env.physics` (numpy + numba, no gymnasium).
+"""
+
+from tether_env.scenario import Scenario, ScenarioError, load_scenario
+from tether_env.simulate import SimulationResult, make_model, simulate
+
+__all__ = ["Scenario", "ScenarioError", "SimulationResult", "load_scenario", "make_model", "simulate"]
+__version__ = "0.1.0"
