@@ -181,6 +181,26 @@ class ModelConfig:
 
 
 @dataclass(frozen=True)
+class DeployerConfig:
+    """The reel on the orbiter (tether_env/physics/deployer.py documents the dynamics and where
+    the defaults come from). Optional section: its defaults leave the paper's passive case as is."""
+
+    total_length_m: float | None = spec("total_length_km", KM, lo=0.0, lo_open=True, optional=True,
+                                        default=None,
+                                        doc="deployed + stowed; null: the tether length (nothing stowed)")
+    min_length_m: float | None = spec("min_length_km", KM, lo=0.0, lo_open=True, optional=True, default=None,
+                                      doc="null: 2 km, or the tether length if that is shorter")
+    max_speed_m_s: float = spec("max_speed_m_s", lo=0.0, lo_open=True, hi=100.0, default=20.0)
+    max_acceleration_m_s2: float = spec("max_acceleration_m_s2", lo=0.0, lo_open=True, hi=10.0,
+                                        default=0.5)
+    servo_time_constant_s: float = spec("servo_time_constant_s", lo=0.01, hi=100.0, default=2.0)
+    tension_gain_m_s_per_N: float = spec("tension_gain_m_s_per_N", lo=0.0, lo_open=True, hi=1.0,
+                                         default=0.01)
+    reel_temperature_K: float | None = spec("reel_temperature_K", lo=0.0, lo_open=True, optional=True,
+                                            default=None, doc="null: the reference temperature")
+
+
+@dataclass(frozen=True)
 class IntegratorConfig:
     """Time integration: fixed-step RK4 kernel, or scipy's DOP853 as the reference."""
 
@@ -220,6 +240,7 @@ class Scenario:
     model: ModelConfig
     integrator: IntegratorConfig
     run: RunConfig
+    deployer: DeployerConfig
     name: str = "scenario"
     source: str = "<dict>"
     #: the validated mapping in file units, kept so overrides start from the file's own values
@@ -247,7 +268,11 @@ _SECTIONS: dict[str, type] = {
     "model": ModelConfig,
     "integrator": IntegratorConfig,
     "run": RunConfig,
+    "deployer": DeployerConfig,
 }
+
+#: sections a file may leave out (every key has a default)
+_OPTIONAL_SECTIONS = {"deployer"}
 
 
 def _coerce(value: Any, typ: type, meta: dict, where: str) -> Any:
@@ -349,9 +374,9 @@ def from_dict(raw: dict, source: str = "<dict>", name: str = "scenario") -> Scen
                             f"expected one of {', '.join(map(repr, PLANETS))}")
     sections = {}
     for section, cls in _SECTIONS.items():
-        if section not in raw:
+        if section not in raw and section not in _OPTIONAL_SECTIONS:
             raise ScenarioError(f"{source}: section '{section}' is missing")
-        sections[section] = _build_section(cls, raw[section], section, source)
+        sections[section] = _build_section(cls, raw.get(section, {}), section, source)
     scn = Scenario(planet=PLANETS[planet_raw["name"]], name=str(raw.get("name", name)), source=source,
                    raw=copy.deepcopy(raw), **sections)
     _check_consistency(scn)
@@ -367,6 +392,14 @@ def _check_consistency(scn: Scenario) -> None:
         raise ScenarioError(
             f"{src}: key 'approach.initial_radius_km': value {scn.approach.initial_radius_m / KM:g} is "
             f"below the hyperbola's periapsis {r_p / KM:.3f} km; expected >= periapsis")
+    dep = scn.deployer
+    total = dep.total_length_m if dep.total_length_m is not None else scn.tether.length_m
+    if total < scn.tether.length_m:
+        raise ScenarioError(f"{src}: key 'deployer.total_length_km': value {total / KM:g} is shorter than "
+                            f"the deployed tether.length_km {scn.tether.length_m / KM:g}; expected >= it")
+    if dep.min_length_m is not None and not dep.min_length_m <= scn.tether.length_m:
+        raise ScenarioError(f"{src}: key 'deployer.min_length_km': value {dep.min_length_m / KM:g} is longer "
+                            f"than the deployed tether.length_km {scn.tether.length_m / KM:g}; expected <= it")
     if scn.atmosphere.kind == "table" and not scn.atmosphere.table_file:
         raise ScenarioError(f"{src}: key 'atmosphere.table_file' is missing; required when "
                             f"atmosphere.kind is 'table'")

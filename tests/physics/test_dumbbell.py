@@ -90,23 +90,25 @@ def test_equations_match_sympy_lagrangian(calibrated, kind):
                                 "thermal.expansion_coefficient_per_K": 2e-5})
     model = make_model(scn)
     p = model.p
+    L = scn.tether.length_m
+    m1, m2, mt = db.mass_properties(L, p)[:3]
     acc = dl.accelerations_function(rigid=(kind == "rigid"))
     rng = np.random.default_rng(7)
     for _ in range(25):
         y = np.array([rng.uniform(3.45e6, 3.7e6), rng.uniform(-1, 1), rng.uniform(0, 2 * np.pi),
-                      rng.uniform(1.02, 1.04) * p.ls, rng.uniform(-1e3, 1e3), rng.uniform(1e-3, 1.5e-3),
-                      rng.uniform(-0.03, 0.03), rng.uniform(-1, 1), rng.uniform(150, 900)])
+                      rng.uniform(1.02, 1.04) * L, rng.uniform(-1e3, 1e3), rng.uniform(1e-3, 1.5e-3),
+                      rng.uniform(-0.03, 0.03), rng.uniform(-1, 1), rng.uniform(150, 900), L, 0.0, 0.0])
         if kind == "rigid":
-            y[db.I_L] = p.ls
+            y[db.I_L] = L
             y[db.I_LD] = 0.0
         dydt = np.empty(db.N_STATE)
         aux = np.zeros(db.AUX_SIZE)
-        db.rhs_kernel(y, p, model.atm, model.tp, dydt, aux)
+        db.rhs_kernel(y, p, model.atm, model.tp, model.dp, model.cmd, dydt, aux)
         # the kernel's Q includes gravity and the spring; pass the symbolic side the drag part only
-        g_r, g_a, g_l, _ = db._gravity_forces(y[0], y[2], y[3], p)
-        spring = db.spring_tension(y[3], y[8], p)
+        g_r, g_a, g_l, _ = db.gravity_forces(y[0], y[2], y[3], y[db.I_LDEP], p)
+        spring = db.spring_tension(y[3], y[8], y[db.I_LDEP], p)
         Q_drag = np.array([aux[0] - g_r, aux[1], aux[2] - g_a, aux[3] - g_l + spring])
-        params = dict(m1=p.m1, m2=p.m2, mt=p.mt, mu=p.mu, EA=p.ea, Ls=p.ls, xi=p.xi_thermal,
+        params = dict(m1=m1, m2=m2, mt=mt, mu=p.mu, EA=p.ea, Ls=L, xi=p.xi_thermal,
                       dT=y[8] - p.t_ref)
         ref = np.asarray(acc(params, y[:4], y[4:8], Q_drag), dtype=float)
         got = dydt[4:8]
@@ -121,12 +123,13 @@ def test_rod_potential_is_exact_even_when_radial(calibrated, alpha):
     """Lambda = integral over the rod of ds / |R + s e_alpha| in closed form matches quadrature to
     1e-12 relative, including a radial tether (alpha = 0, pi) where the printed ln form cancels."""
     p = make_model(calibrated.replace(**{"model.kind": "dumbbell"})).p
-    R, l = 3.6e6, p.ls
-    r1, r2 = p.c1 * l, p.c2 * l
+    R, l = 3.6e6, calibrated.tether.length_m
+    _, _, _, c1, c2, _ = db.mass_properties(l, p)
+    r1, r2 = c1 * l, c2 * l
     c, s = math.cos(alpha), math.sin(alpha)
     R1 = math.sqrt(R * R + r1 * r1 - 2 * R * r1 * c)
     R2 = math.sqrt(R * R + r2 * r2 + 2 * R * r2 * c)
-    lam = db._tether_potential_terms(R, c, s, l, r1, r2, R1, R2, p.c1, p.c2)[0]
+    lam = db._tether_potential_terms(R, c, s, l, r1, r2, R1, R2, c1, c2)[0]
     ref = quad(lambda x: 1.0 / math.sqrt(R * R + x * x + 2 * R * x * c), -r1, r2, epsabs=0, epsrel=1e-13)[0]
     assert lam == pytest.approx(ref, rel=1e-12)
 
@@ -134,17 +137,18 @@ def test_rod_potential_is_exact_even_when_radial(calibrated, alpha):
 def test_gravity_forces_are_minus_the_potential_gradient(calibrated):
     """Generalized gravity forces equal -dV/dq by central differences, at random states."""
     p = make_model(calibrated.replace(**{"model.kind": "dumbbell"})).p
+    L = calibrated.tether.length_m
     rng = np.random.default_rng(3)
     for _ in range(10):
-        R, al, l = rng.uniform(3.5e6, 3.7e6), rng.uniform(0, 2 * np.pi), p.ls * rng.uniform(0.99, 1.01)
-        g = db._gravity_forces(R, al, l, p)
+        R, al, l = rng.uniform(3.5e6, 3.7e6), rng.uniform(0, 2 * np.pi), L * rng.uniform(0.99, 1.01)
+        g = db.gravity_forces(R, al, l, L, p)
         # steps balance truncation (h^2) against round-off of V ~ 1e10 J (eps V / h)
         for i, (q, h) in enumerate(((R, 30.0), (al, 1e-3), (l, 30.0))):
             args_p = [R, al, l]
             args_m = [R, al, l]
             args_p[i] = q + h
             args_m[i] = q - h
-            dv = (db._gravity_forces(*args_p, p)[3] - db._gravity_forces(*args_m, p)[3]) / (2 * h)
+            dv = (db.gravity_forces(*args_p, L, p)[3] - db.gravity_forces(*args_m, L, p)[3]) / (2 * h)
             assert g[i] == pytest.approx(-dv, rel=1e-6, abs=1e-4)
 
 
@@ -152,10 +156,12 @@ def test_jitted_rhs_equals_python(calibrated):
     model = make_model(calibrated.replace(**{"model.kind": "dumbbell", "thermal.enabled": True}))
     y = model.initial_state()
     y[db.I_R] = 3.49e6  # in the atmosphere
-    a, b = np.empty(9), np.empty(9)
+    model.set_command("rate", 3.0)  # reeling too
+    y[db.I_VREEL] = 1.0
+    a, b = np.empty(db.N_STATE), np.empty(db.N_STATE)
     aux1, aux2 = np.zeros(db.AUX_SIZE), np.zeros(db.AUX_SIZE)
-    db.rhs_kernel(y, model.p, model.atm, model.tp, a, aux1)
-    db.rhs_kernel.py_func(y, model.p, model.atm, model.tp, b, aux2)
+    db.rhs_kernel(y, model.p, model.atm, model.tp, model.dp, model.cmd, a, aux1)
+    db.rhs_kernel.py_func(y, model.p, model.atm, model.tp, model.dp, model.cmd, b, aux2)
     np.testing.assert_allclose(a, b, rtol=1e-13, atol=0)
     assert np.any(a != 0)
 
@@ -206,8 +212,9 @@ def test_very_stiff_extensible_tether_approaches_rigid(calibrated, paper_rigid):
 
 def test_slack_tether_pushes_nothing(calibrated):
     p = make_model(calibrated.replace(**{"model.kind": "dumbbell"})).p
-    assert db.spring_tension(0.999 * p.ls, p.t_ref, p) == 0.0
-    assert db.spring_tension(1.001 * p.ls, p.t_ref, p) == pytest.approx(p.ea * 1e-3)
+    L = calibrated.tether.length_m
+    assert db.spring_tension(0.999 * L, p.t_ref, L, p) == 0.0
+    assert db.spring_tension(1.001 * L, p.t_ref, L, p) == pytest.approx(p.ea * 1e-3)
 
 
 def test_equilibrium_start_balances_the_spin(calibrated):
@@ -218,9 +225,9 @@ def test_equilibrium_start_balances_the_spin(calibrated):
         y = model.initial_state()
         lddot = model.rhs(0.0, y)[db.I_LD]
         if still:
-            assert y[db.I_L] > model.p.ls and abs(lddot) < 1e-9
+            assert y[db.I_L] > calibrated.tether.length_m and abs(lddot) < 1e-9
         else:
-            assert y[db.I_L] == model.p.ls and lddot > 1e-3
+            assert y[db.I_L] == calibrated.tether.length_m and lddot > 1e-3
 
 
 # --- the paper's numbers ---------------------------------------------------------------------

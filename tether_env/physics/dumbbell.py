@@ -6,7 +6,10 @@ tether length l. State vector::
 
     y = [R, theta, alpha, l, Rdot, thetadot, alphadot, ldot, T]
 
-with T the average tether temperature (constant when the thermal model is off).
+with T the average tether temperature (constant when the thermal model is off), followed by the
+deployer's state [L_d, v_reel, W_reel] (:mod:`tether_env.physics.deployer`): the deployed rest
+length Ls = L_d (extensible) or l = L_d (rigid), the tether mass rho L_d, and the stowed tether
+counted in the orbiter.
 
 Equations of motion from the Lagrangian (1) with eq. (2) for m* (derivation reproduced
 symbolically in :mod:`tether_env.physics.derivation.dumbbell_lagrange`). Writing
@@ -35,38 +38,53 @@ from numba import njit
 from scipy.optimize import brentq
 
 from tether_env.physics import atmosphere as atm_mod
+from tether_env.physics import deployer as dep
 from tether_env.physics import thermal as th
 from tether_env.physics.model import TetherModel
 from tether_env.physics.orbit import hyperbola_state
 
-N_STATE = 9
+N_STATE = 12
 AUX_SIZE = 23
+I_LDEP, I_VREEL, I_WREEL = 9, 10, 11
 I_R, I_TH, I_AL, I_L, I_RD, I_THD, I_ALD, I_LD, I_T = range(9)
 
 
 class DumbbellParams(NamedTuple):
-    """Kernel-side dumbbell parameters (SI)."""
+    """Kernel-side dumbbell parameters (SI). Mass properties that change while reeling
+    (tether mass, orbiter + stowed mass, r1/l, r2/l, m*) are computed from the deployed length
+    by :func:`mass_properties`."""
 
     mu: float  # gravitational parameter, m^3/s^2
-    m1: float  # probe (body 1) mass, kg
-    m2: float  # orbiter (body 2) mass, kg
-    mt: float  # tether mass, kg
-    m: float  # total mass, kg
-    c1: float  # r1 / l = (m2 + mt/2) / m (OCR fix, physics.md)
-    c2: float  # r2 / l = (m1 + mt/2) / m
-    mstar: float  # eq. (2), kg
+    m_probe: float  # probe (body 1) mass, kg
+    m_orbiter: float  # orbiter (body 2) dry mass, without stowed tether, kg
+    rho_lin: float  # tether mass per unit length, kg/m
+    length_total: float  # deployed + stowed tether, m
+    m: float  # total mass (constant), kg
     ea: float  # EA, N
-    ls: float  # unstrained length at T_ref, m
-    rigid: bool  # l held fixed
+    rigid: bool  # l held at the deployed length
     cda1: float  # probe CD * area, m^2
     cda2: float  # orbiter CD * area, m^2
     cd_t: float  # tether drag coefficient
     diameter: float  # tether diameter, m
-    xi_elem: np.ndarray  # x_j / l of the n tether element centres, eq. (6)
+    elem_frac: np.ndarray  # (2j - 3) / (2n) of the n tether element centres, eq. (6)
     thermal: bool  # average-temperature thermal model on
     heat_capacity_per_m: float  # rho_lin * c_m, J/(m K)
     xi_thermal: float  # coefficient of thermal expansion, 1/K
     t_ref: float  # reference temperature, K
+    t_reel: float  # temperature of tether leaving the reel, K
+
+
+@njit(cache=True)
+def mass_properties(length_deployed, p):
+    """(m1, m2, mt, c1, c2, m*) for a deployed length: the stowed tether rides with the orbiter.
+    c1 = r1/l = (m2 + mt/2)/m and c2 = r2/l = (m1 + mt/2)/m (OCR fix, physics.md); m* eq. (2)."""
+    mt = p.rho_lin * length_deployed
+    m1 = p.m_probe
+    m2 = p.m_orbiter + p.rho_lin * (p.length_total - length_deployed)
+    c1 = (m2 + 0.5 * mt) / p.m
+    c2 = (m1 + 0.5 * mt) / p.m
+    mstar = (m1 + 0.5 * mt) * (m2 + 0.5 * mt) / p.m - mt / 6.0
+    return m1, m2, mt, c1, c2, mstar
 
 
 @njit(cache=True)
@@ -103,39 +121,47 @@ def _tether_potential_terms(R, c, s, l, r1, r2, R1, R2, c1, c2):
 
 
 @njit(cache=True)
-def _gravity_forces(R, alpha, l, p):
-    """Generalized gravity forces (-dV/dR, -dV/dalpha, -dV/dl) and the potential V, SI."""
+def _gravity_forces(R, alpha, l, mu, m1, m2, mt, c1, c2):
+    """Generalized gravity forces (-dV/dR, -dV/dalpha, -dV/dl) at fixed masses, and V, SI."""
     c = math.cos(alpha)
     s = math.sin(alpha)
-    r1 = p.c1 * l
-    r2 = p.c2 * l
+    r1 = c1 * l
+    r2 = c2 * l
     R1 = math.sqrt(R * R + r1 * r1 - 2.0 * R * r1 * c)  # eq. (3)
     R2 = math.sqrt(R * R + r2 * r2 + 2.0 * R * r2 * c)  # eq. (4)
     R1_r = (R - r1 * c) / R1
     R1_a = R * r1 * s / R1
-    R1_l = p.c1 * (r1 - R * c) / R1
+    R1_l = c1 * (r1 - R * c) / R1
     R2_r = (R + r2 * c) / R2
     R2_a = -R * r2 * s / R2
-    R2_l = p.c2 * (r2 + R * c) / R2
-    lam, lam_r, lam_a, lam_l = _tether_potential_terms(R, c, s, l, r1, r2, R1, R2, p.c1, p.c2)
-    k1 = p.mu * p.m1 / (R1 * R1)
-    k2 = p.mu * p.m2 / (R2 * R2)
-    kt = p.mu * p.mt / l
+    R2_l = c2 * (r2 + R * c) / R2
+    lam, lam_r, lam_a, lam_l = _tether_potential_terms(R, c, s, l, r1, r2, R1, R2, c1, c2)
+    k1 = mu * m1 / (R1 * R1)
+    k2 = mu * m2 / (R2 * R2)
+    kt = mu * mt / l
     g_r = -k1 * R1_r - k2 * R2_r + kt * lam_r
     g_a = -k1 * R1_a - k2 * R2_a + kt * lam_a
     g_l = -k1 * R1_l - k2 * R2_l + kt * (lam_l - lam / l)
-    v = -p.mu * p.m1 / R1 - p.mu * p.m2 / R2 - kt * lam
+    v = -mu * m1 / R1 - mu * m2 / R2 - kt * lam
     return g_r, g_a, g_l, v
 
 
 @njit(cache=True)
-def spring_tension(l, T, p):
-    """Tension-only spring force EA/Ls (l - Ls (1 + xi (T - T_ref))), N (eq. 1's elastic term)."""
+def gravity_forces(R, alpha, l, length_deployed, p):
+    """:func:`_gravity_forces` with the mass properties of a deployed length."""
+    m1, m2, mt, c1, c2, _ = mass_properties(length_deployed, p)
+    return _gravity_forces(R, alpha, l, p.mu, m1, m2, mt, c1, c2)
+
+
+@njit(cache=True)
+def spring_tension(l, T, ls, p):
+    """Tension-only spring force EA/Ls (l - Ls (1 + xi (T - T_ref))), N (eq. 1's elastic term),
+    with Ls the deployed rest length."""
     if p.rigid:
         return 0.0
-    l_rest = p.ls * (1.0 + p.xi_thermal * (T - p.t_ref)) if p.thermal else p.ls
+    l_rest = ls * (1.0 + p.xi_thermal * (T - p.t_ref)) if p.thermal else ls
     stretch = l - l_rest
-    return p.ea / p.ls * stretch if stretch > 0.0 else 0.0
+    return p.ea / ls * stretch if stretch > 0.0 else 0.0
 
 
 @njit(cache=True)
@@ -154,33 +180,43 @@ def _drag_on(px, py, vx, vy, rho, cda, ax, ay, use_sin, omega):
 
 
 @njit(cache=True)
-def rhs_kernel(y, p, atm, tp, dydt, aux):
-    """dy/dt of the dumbbell, written into ``dydt``. ``aux`` (length >= AUX_SIZE) receives
-    [Q_R, Q_theta, Q_alpha, Q_l, spring tension, 0, 0, net heating per metre] and scratch."""
+def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, aux):
+    """dy/dt of the dumbbell, written into ``dydt``.
+
+    ``dp`` the deployer parameters and ``cmd`` = [mode, command] the reel command held over the
+    step. ``aux`` (length >= AUX_SIZE) receives [Q_R, Q_theta, Q_alpha, Q_l, spring tension,
+    tension at the reel, m*, net heating per metre] and scratch.
+    """
     R = y[I_R]
     th_ = y[I_TH]
     al = y[I_AL]
-    l = y[I_L]
     Rd = y[I_RD]
     thd = y[I_THD]
     ald = y[I_ALD]
-    ld = y[I_LD]
     T = y[I_T]
-    if p.rigid:
-        ld = 0.0
+    ld_dep = y[I_LDEP]
+    v_reel = y[I_VREEL]
+    m1, m2, mt, c1, c2, mstar = mass_properties(ld_dep, p)
+    # d m*/dt while reeling: d(m1 + mt/2)/dt = rho v / 2, d(m2 + mt/2)/dt = -rho v / 2
+    mstar_dot = p.rho_lin * v_reel * (0.5 * (m2 - m1) / p.m - 1.0 / 6.0)
+    # rigid: y[I_L], y[I_LD] integrate the reel's own speed and acceleration, so they equal the
+    # deployed length and the reel speed (l follows the deployer exactly)
+    l = y[I_L]
+    ld = y[I_LD]
     phi = th_ + al
     phid = thd + ald
     cr, sr = math.cos(th_), math.sin(th_)  # e_r = (cr, sr), e_t = (-sr, cr)
     ca, sa = math.cos(phi), math.sin(phi)  # e_a = (ca, sa), e_n = (-sa, ca)
 
-    g_r, g_a, g_l, _ = _gravity_forces(R, al, l, p)
+    g_r, g_a, g_l, _ = _gravity_forces(R, al, l, p.mu, m1, m2, mt, c1, c2)
+    spring = spring_tension(l, T, ld_dep, p)
     q_r = g_r
     q_t = 0.0  # V does not depend on theta (central field)
     q_a = g_a
-    q_l = g_l - spring_tension(l, T, p)
+    q_l = g_l - spring
 
     # eq. (8): sum of F_j . dR_j/dq over the n + 2 elements (probe, tether elements, orbiter)
-    n = p.xi_elem.shape[0]
+    n = p.elem_frac.shape[0]
     omega = atm.omega_rad_s
     heat_in = 0.0
     fl = aux[8:14]  # scratch views into the caller's buffer: no allocation per call
@@ -189,11 +225,11 @@ def rhs_kernel(y, p, atm, tp, dydt, aux):
     vrel = aux[20:23]
     for j in range(n + 2):
         if j == 0:
-            xi = -p.c1
+            xi = -c1
         elif j == n + 1:
-            xi = p.c2
+            xi = c2
         else:
-            xi = p.xi_elem[j - 1]
+            xi = p.elem_frac[j - 1] - c1  # eq. (6)
         x = xi * l
         px = R * cr + x * ca  # eq. (7)
         py = R * sr + x * sa
@@ -230,28 +266,47 @@ def rhs_kernel(y, p, atm, tp, dydt, aux):
         q_a += x * f_en
         q_l += xi * f_ea
 
+    # the tension the reel feels: the spring's, or (rigid) the quasi-static constraint force
+    # that holds l: m* l phidot^2 + Q_l (the reel's own acceleration terms left out)
+    t_reel = mstar * l * phid * phid + q_l if p.rigid else spring
+    dl_dep, dv_reel, dw_reel = dep.reel_derivatives(ld_dep, v_reel, cmd[1], t_reel, dp, int(cmd[0]))
+
     dydt[I_R] = Rd
     dydt[I_TH] = thd
     dydt[I_AL] = ald
-    dydt[I_L] = ld
     dydt[I_RD] = R * thd * thd + q_r / p.m
     thdd = (q_t - q_a) / (p.m * R * R) - 2.0 * Rd * thd / R
-    phidd = q_a / (p.mstar * l * l) - 2.0 * ld * phid / l
+    # d/dt (m* l^2 phidot) = Q_alpha: the spin's angular momentum about the centre of mass,
+    # with m* changing as tether leaves the reel
+    phidd = (q_a - mstar_dot * l * l * phid) / (mstar * l * l) - 2.0 * ld * phid / l
     dydt[I_THD] = thdd
     dydt[I_ALD] = phidd - thdd
-    dydt[I_LD] = 0.0 if p.rigid else l * phid * phid + q_l / p.mstar
+    if p.rigid:
+        dydt[I_L] = v_reel
+        dydt[I_LD] = dv_reel
+    else:
+        dydt[I_L] = ld
+        dydt[I_LD] = l * phid * phid + (q_l - mstar_dot * ld) / mstar
     heat = heat_in / n if p.thermal else 0.0
-    dydt[I_T] = heat / p.heat_capacity_per_m if p.thermal else 0.0
+    dT = heat / p.heat_capacity_per_m if p.thermal else 0.0
+    if p.thermal and v_reel > 0.0:
+        dT += v_reel * (p.t_reel - T) / ld_dep  # new tether leaves the reel at its temperature
+    dydt[I_T] = dT
+    dydt[I_LDEP] = dl_dep
+    dydt[I_VREEL] = dv_reel
+    dydt[I_WREEL] = dw_reel
     aux[0] = q_r
     aux[1] = q_t
     aux[2] = q_a
     aux[3] = q_l
-    aux[4] = spring_tension(l, T, p)
+    aux[4] = spring
+    aux[5] = t_reel
+    aux[6] = mstar
     aux[7] = heat
 
 
 @njit(cache=True)
-def advance_kernel(y, dt, n_steps, p, atm, tp, work):
+def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     """Classical RK4, ``n_steps`` steps of ``dt`` in place. ``work``: shape (6, AUX_SIZE).
     Returns 0, or 1 if the state became non-finite (``y`` then holds the last finite state)."""
     k1 = work[0]
@@ -267,16 +322,16 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, work):
     k4 = k4[:nst]
     tmp = tmp[:nst]
     for _ in range(n_steps):
-        rhs_kernel(y, p, atm, tp, k1, aux)
+        rhs_kernel(y, p, atm, tp, dp, cmd, k1, aux)
         for i in range(nst):
             tmp[i] = y[i] + 0.5 * dt * k1[i]
-        rhs_kernel(tmp, p, atm, tp, k2, aux)
+        rhs_kernel(tmp, p, atm, tp, dp, cmd, k2, aux)
         for i in range(nst):
             tmp[i] = y[i] + 0.5 * dt * k2[i]
-        rhs_kernel(tmp, p, atm, tp, k3, aux)
+        rhs_kernel(tmp, p, atm, tp, dp, cmd, k3, aux)
         for i in range(nst):
             tmp[i] = y[i] + dt * k3[i]
-        rhs_kernel(tmp, p, atm, tp, k4, aux)
+        rhs_kernel(tmp, p, atm, tp, dp, cmd, k4, aux)
         ok = True
         for i in range(nst):
             tmp[i] = y[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
@@ -294,8 +349,9 @@ def body_positions(y, p):
     """Inertial positions (2, 3) of the probe (row 0) and orbiter (row 1)."""
     out = np.zeros((2, 3))
     R, th_, al, l = y[I_R], y[I_TH], y[I_AL], y[I_L]
+    _, _, _, c1, c2, _ = mass_properties(y[I_LDEP], p)
     phi = th_ + al
-    for k, xi in ((0, -p.c1), (1, p.c2)):
+    for k, xi in ((0, -c1), (1, c2)):
         out[k, 0] = R * math.cos(th_) + xi * l * math.cos(phi)
         out[k, 1] = R * math.sin(th_) + xi * l * math.sin(phi)
     return out
@@ -304,10 +360,12 @@ def body_positions(y, p):
 @njit(cache=True)
 def end_tensions(y, dydt, p, atm):
     """Tether tension at the probe and orbiter ends from each end body's equation of motion
-    along the tether axis: m a = F_gravity + F_drag + T (toward the tether). Returns (T1, T2), N."""
+    along the tether axis: m a = F_gravity + F_drag + T (toward the tether). Returns (T1, T2), N.
+    (For the rigid model y[I_L], y[I_LD] track the deployed length and the reel speed.)"""
     R, th_, al, l = y[I_R], y[I_TH], y[I_AL], y[I_L]
     Rd, thd, ald = y[I_RD], y[I_THD], y[I_ALD]
-    ld = 0.0 if p.rigid else y[I_LD]
+    ld = y[I_LD]
+    m1, m2, _, c1, c2, _ = mass_properties(y[I_LDEP], p)
     Rdd, thdd = dydt[I_RD], dydt[I_THD]
     ldd = dydt[I_LD]
     phi = th_ + al
@@ -320,8 +378,8 @@ def end_tensions(y, dydt, p, atm):
     out = np.empty(2)
     omega = atm.omega_rad_s
     for k in range(2):
-        xi = -p.c1 if k == 0 else p.c2
-        mass = p.m1 if k == 0 else p.m2
+        xi = -c1 if k == 0 else c2
+        mass = m1 if k == 0 else m2
         cda = p.cda1 if k == 0 else p.cda2
         x = xi * l
         # inertial acceleration along e_a (polar kinematics of R e_r + x e_a)
@@ -354,31 +412,34 @@ class DumbbellModel(TetherModel):
                              "(use model.kind=lumped for an inclined orbit)")
         self.kind = kind
         self.rigid = kind == "rigid"
-        m1, m2, mt = scn.probe.mass_kg, scn.orbiter.mass_kg, scn.tether.mass_kg
-        m = m1 + m2 + mt
         n = scn.model.n_elements
         j = np.arange(2, n + 2)
-        c1 = (m2 + mt / 2.0) / m
         self.atm = atm_mod.from_config(scn.atmosphere, scn.planet, Path(scn.source).parent)
         r0, v0, nu0 = hyperbola_state(self.mu, scn.approach.semi_major_axis_m, scn.approach.eccentricity,
                                       scn.approach.initial_radius_m)
         self._r0, self._v0, self._nu0 = r0, v0, nu0
         self.tp = th.params_from_scenario(scn, r0)
+        self.dp = dep.from_config(scn.deployer, scn.tether)
+        rho_lin = scn.tether.linear_density_kg_m
+        t_ref = self.tp.reference_temperature_K
         self.p = DumbbellParams(
-            mu=self.mu, m1=m1, m2=m2, mt=mt, m=m, c1=c1, c2=(m1 + mt / 2.0) / m,
-            mstar=(m1 + mt / 2.0) * (m2 + mt / 2.0) / m - mt / 6.0,
-            ea=scn.tether.axial_stiffness_N, ls=scn.tether.length_m, rigid=self.rigid,
+            mu=self.mu, m_probe=scn.probe.mass_kg, m_orbiter=scn.orbiter.mass_kg, rho_lin=rho_lin,
+            length_total=self.dp.total_length_m,
+            m=scn.probe.mass_kg + scn.orbiter.mass_kg + rho_lin * self.dp.total_length_m,
+            ea=scn.tether.axial_stiffness_N, rigid=self.rigid,
             cda1=scn.probe.drag_coefficient * scn.probe.area_m2,
             cda2=scn.orbiter.drag_coefficient * scn.orbiter.area_m2,
             cd_t=scn.tether.drag_coefficient, diameter=scn.tether.diameter_m,
-            xi_elem=(2.0 * j - 3.0) / (2.0 * n) - c1,  # eq. (6), OCR fix (physics.md)
+            elem_frac=(2.0 * j - 3.0) / (2.0 * n),  # eq. (6), OCR fix (physics.md)
             thermal=bool(scn.thermal.enabled),
-            heat_capacity_per_m=scn.tether.linear_density_kg_m * scn.thermal.specific_heat_J_kg_K,
+            heat_capacity_per_m=rho_lin * scn.thermal.specific_heat_J_kg_K,
             xi_thermal=scn.thermal.expansion_coefficient_per_K,
-            t_ref=self.tp.reference_temperature_K,
+            t_ref=t_ref,
+            t_reel=scn.deployer.reel_temperature_K if scn.deployer.reel_temperature_K is not None else t_ref,
         )
         self._work = np.zeros((6, AUX_SIZE))
         self._aux = np.zeros(AUX_SIZE)
+        self.cmd = np.zeros(2)  # [mode, command] held by the reel: passive = rate 0
 
     # --- state -------------------------------------------------------------------------------
     def initial_state(self) -> np.ndarray:
@@ -390,29 +451,33 @@ class DumbbellModel(TetherModel):
         thd = float(np.cross(r0, v0)[2]) / R**2
         alpha0 = scn.tether.alpha0_rad
         phid = thd + scn.tether.alphadot0_rad_s
-        L = p.ls
+        L = scn.tether.length_m
+        mstar = mass_properties(L, p)[5]
         l0 = L
         if not self.rigid and scn.tether.initial_stretch == "equilibrium":
             # EA/L (l0 - L) = m* l0 phidot^2 - dV_grav/dl  (the quasi-static tension of the spin)
             def residual(l):
-                g_l = _gravity_forces(R, alpha0, l, p)[2]
-                return p.ea / L * (l - L) - (p.mstar * l * phid**2 + g_l)
+                g_l = gravity_forces(R, alpha0, l, L, p)[2]
+                return p.ea / L * (l - L) - (mstar * l * phid**2 + g_l)
 
             l0 = brentq(residual, L, 1.5 * L, xtol=1e-12, rtol=1e-15)
         T0 = th.initial_temperature(scn, self.tp)
-        return np.array([R, self._nu0, alpha0, l0, Rd, thd, scn.tether.alphadot0_rad_s, 0.0, T0])
+        return np.array([R, self._nu0, alpha0, l0, Rd, thd, scn.tether.alphadot0_rad_s, 0.0, T0,
+                         L, 0.0, 0.0])
 
     def state_scale(self) -> np.ndarray:
-        L = self.p.ls
-        return np.array([1e6, 1.0, 1.0, L, 1e3, 1e-3, 1e-2, 1.0, 100.0])
+        L = self.scenario.tether.length_m
+        return np.array([1e6, 1.0, 1.0, L, 1e3, 1e-3, 1e-2, 1.0, 100.0, L, 1.0, 1e6])
 
     # --- stepping ------------------------------------------------------------------------------
     @property
     def dt_stability_s(self) -> float:
         """RK4 bound 2 sqrt(2) / omega for the stiffest oscillation: the axial mode
-        omega^2 = EA / (Ls m*) (extensible) or the libration/spin rate (rigid)."""
+        omega^2 = EA / (Ls m*) at the shortest deployable length (extensible), or the spin rate."""
         phid = abs(self.scenario.tether.alphadot0_rad_s) + 1e-3
-        omega = max(math.sqrt(self.p.ea / (self.p.ls * self.p.mstar)) if not self.rigid else 0.0, phid)
+        ls = min(self.dp.min_length_m, self.scenario.tether.length_m)
+        mstar = mass_properties(ls, self.p)[5]
+        omega = max(math.sqrt(self.p.ea / (ls * mstar)) if not self.rigid else 0.0, phid)
         return 2.0 * math.sqrt(2.0) / omega
 
     def default_dt(self) -> float:
@@ -422,11 +487,11 @@ class DumbbellModel(TetherModel):
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         out = np.empty(N_STATE)
-        rhs_kernel(y, self.p, self.atm, self.tp, out, self._aux)
+        rhs_kernel(y, self.p, self.atm, self.tp, self.dp, self.cmd, out, self._aux)
         return out
 
     def advance(self, y: np.ndarray, t: float, dt: float, n_steps: int) -> bool:
-        return advance_kernel(y, dt, n_steps, self.p, self.atm, self.tp, self._work) == 0
+        return advance_kernel(y, dt, n_steps, self.p, self.atm, self.tp, self.dp, self.cmd, self._work) == 0
 
     # --- outputs -------------------------------------------------------------------------------
     def cm_state(self, y):
@@ -435,43 +500,58 @@ class DumbbellModel(TetherModel):
         e_t = np.array([-math.sin(th_), math.cos(th_), 0.0])
         return R * e_r, Rd * e_r + R * thd * e_t
 
+    def _length(self, y) -> float:
+        return float(y[I_L])
+
+    def deployer_state(self, y) -> tuple[float, float, float]:
+        """(deployed rest length m, reel speed m/s, reel work J)."""
+        return float(y[I_LDEP]), float(y[I_VREEL]), float(y[I_WREEL])
+
     def diagnostics(self, t, y) -> dict:
         dydt = np.empty(N_STATE)
         aux = np.zeros(AUX_SIZE)
-        rhs_kernel(y, self.p, self.atm, self.tp, dydt, aux)
+        rhs_kernel(y, self.p, self.atm, self.tp, self.dp, self.cmd, dydt, aux)
         t1, t2 = end_tensions(y, dydt, self.p, self.atm)
         bodies = body_positions(y, self.p)
         R_planet = self.scenario.planet.radius_m
-        thermal = self.p.thermal
-        T = y[I_T] if thermal else math.nan
+        T = y[I_T] if self.p.thermal else math.nan
+        l = self._length(y)
         return {
             "tension_orbiter_N": float(t2),
             "tension_probe_N": float(t1),
             "tension_max_N": float(max(t1, t2, aux[4])),
             "tension_spring_N": float(aux[4]),
+            "tension_reel_N": float(aux[5]),
             "temperature_max_K": float(T),
             "temperature_mean_K": float(T),
             "probe_altitude_m": float(np.linalg.norm(bodies[0]) - R_planet),
             "orbiter_altitude_m": float(np.linalg.norm(bodies[1]) - R_planet),
             "alpha_rad": float(y[I_AL]),
-            "length_m": float(y[I_L]),
-            "length_rate_m_s": float(0.0 if self.rigid else y[I_LD]),
-            "inertia_kg_m2": float(self.p.mstar * y[I_L] ** 2),
+            "length_m": l,
+            "length_rate_m_s": float(y[I_LD]),
+            "inertia_kg_m2": float(aux[6] * l**2),
             "heating_W_m": float(aux[7]),
+            "deployed_length_m": float(y[I_LDEP]),
+            "reel_speed_m_s": float(y[I_VREEL]),
+            "reel_work_J": float(y[I_WREEL]),
         }
 
     def energy(self, y) -> float:
         p = self.p
-        R, al, l = y[I_R], y[I_AL], y[I_L]
+        R, al = y[I_R], y[I_AL]
+        l = self._length(y)
         Rd, thd, ald = y[I_RD], y[I_THD], y[I_ALD]
-        ld = 0.0 if self.rigid else y[I_LD]
-        kin = 0.5 * p.m * (Rd**2 + R**2 * thd**2) + 0.5 * p.mstar * (ld**2 + l**2 * (thd + ald) ** 2)
-        v_grav = _gravity_forces(R, al, l, p)[3]
-        tension = spring_tension(l, y[I_T], p)
-        elastic = 0.5 * tension**2 * p.ls / p.ea if p.ea > 0 else 0.0
+        ld = y[I_LD]
+        m1, m2, mt, c1, c2, mstar = mass_properties(y[I_LDEP], p)
+        kin = 0.5 * p.m * (Rd**2 + R**2 * thd**2) + 0.5 * mstar * (ld**2 + l**2 * (thd + ald) ** 2)
+        v_grav = _gravity_forces(R, al, l, p.mu, m1, m2, mt, c1, c2)[3]
+        tension = spring_tension(l, y[I_T], y[I_LDEP], p)
+        elastic = 0.5 * tension**2 * y[I_LDEP] / p.ea
         return float(kin + v_grav + elastic)
 
     def angular_momentum(self, y) -> np.ndarray:
         p = self.p
-        hz = p.m * y[I_R] ** 2 * y[I_THD] + p.mstar * y[I_L] ** 2 * (y[I_THD] + y[I_ALD])
+        mstar = mass_properties(y[I_LDEP], p)[5]
+        l = self._length(y)
+        hz = p.m * y[I_R] ** 2 * y[I_THD] + mstar * l**2 * (y[I_THD] + y[I_ALD])
         return np.array([0.0, 0.0, hz])

@@ -66,6 +66,23 @@ class TetherModel(abc.ABC):
                 f"{self.dt_stability_s:.6g} s of the {self.kind} model (highest axial mode); "
                 f"choose dt_s <= {self.dt_stability_s:.6g} s (default {self.default_dt():.6g} s)")
 
+    def set_command(self, mode: str, value: float) -> None:
+        """Hold a reel command over the next steps: ``mode`` "rate" (m/s, + = pay out) or
+        "tension" (N at the orbiter). The value is used as given: clip it first
+        (:func:`tether_env.physics.deployer.clip_command`)."""
+        from tether_env.physics.deployer import MODES
+
+        if mode not in MODES:
+            raise ValueError(f"deployer mode {mode!r} is not one of {', '.join(MODES)}")
+        if not np.isfinite(value):
+            raise ValueError(f"deployer command {value!r} is not a finite number")
+        self.cmd[0] = MODES[mode]
+        self.cmd[1] = value
+
+    @abc.abstractmethod
+    def deployer_state(self, y: np.ndarray) -> tuple[float, float, float]:
+        """(deployed rest length m, reel speed m/s, work done by the reel J)."""
+
     @abc.abstractmethod
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """dy/dt (allocates; for scipy's solve_ivp reference integrator)."""

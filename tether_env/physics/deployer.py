@@ -1,0 +1,109 @@
+"""The deployer: a reel on the orbiter that pays the tether out or reels it in.
+
+State (appended to every model's state vector)::
+
+    [L_d, v_reel, W_reel]
+
+``L_d`` the deployed tether's rest length at T_ref (m), ``v_reel`` the reel speed (m/s, positive =
+pay out), ``W_reel`` the work done by the reel on the tether system (J; negative while the reel
+brakes a tether that pulls it out). The rest ``L_total - L_d`` is stowed on the reel and moves with
+the orbiter, so the total mass is constant.
+
+Reel dynamics: a speed servo with time constant ``tau`` and saturated acceleration (the motor and
+brake torque limit over the reel inertia)::
+
+    v_target = u                               (mode "rate": commanded speed, m/s)
+    v_target = gain (T_reel - u)               (mode "tension": commanded tension u, N; pays out
+                                                when the tether pulls harder than the command)
+    v_target <- clip(v_target, -v_max, v_max), then limited to the speed from which the reel can
+                still stop at L_min or L_total within a_max: |v| <= sqrt(2 a_max distance)
+    dv/dt    = clip((v_target - v) / tau, -a_max, a_max)
+    dL_d/dt  = v
+    dW/dt    = -T_reel v
+
+Defaults (scenario section ``deployer``) are those of flown and studied space-tether deployers:
+SEDS-1 (1993) paid out 20 km at peak speeds of a few m/s with a brake-controlled spool; YES2 (2007)
+deployed 31.7 km at up to roughly 18 m/s; the reel speed limit default 20 m/s covers both. A
+0.5 m/s^2 acceleration limit keeps a speed change from ringing the tether's first longitudinal mode
+(period ~30 s, physics.md) and a 2 s servo time constant is that of a motor-driven reel's speed loop.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from numba import njit
+
+RATE = 0
+TENSION = 1
+MODES = {"rate": RATE, "tension": TENSION}
+
+#: number of deployer state components appended to a model's state
+N_DEPLOYER = 3
+
+
+class DeployerParams(NamedTuple):
+    """Kernel-side deployer parameters (SI)."""
+
+    total_length_m: float  # L_total: deployed + stowed
+    min_length_m: float  # L_min
+    max_speed_m_s: float  # v_max
+    max_accel_m_s2: float  # a_max
+    tau_s: float  # speed-servo time constant
+    gain_m_s_N: float  # tension mode: reel speed per newton of tension error
+    linear_density_kg_m: float  # rho_lin
+
+
+@njit(cache=True)
+def target_speed(mode, command, tension, length, dp):
+    """The servo's speed target for a command (rate: m/s; tension: N), within every limit."""
+    if mode == RATE:
+        v = command
+    else:
+        v = dp.gain_m_s_N * (tension - command)
+    v = min(max(v, -dp.max_speed_m_s), dp.max_speed_m_s)
+    # the speed from which the reel can still stop at the end of its travel
+    room_out = max(dp.total_length_m - length, 0.0)
+    room_in = max(length - dp.min_length_m, 0.0)
+    v = min(v, math.sqrt(2.0 * dp.max_accel_m_s2 * room_out))
+    v = max(v, -math.sqrt(2.0 * dp.max_accel_m_s2 * room_in))
+    return v
+
+
+@njit(cache=True)
+def reel_derivatives(length, speed, command, tension, dp, mode):
+    """(dL_d/dt, dv/dt, dW/dt) of the reel for the ``command`` held in ``mode`` (RATE: m/s,
+    TENSION: N) and the tension at the reel (N)."""
+    v_t = target_speed(mode, command, tension, length, dp)
+    acc = (v_t - speed) / dp.tau_s
+    acc = min(max(acc, -dp.max_accel_m_s2), dp.max_accel_m_s2)
+    return speed, acc, -tension * speed
+
+
+def from_config(cfg, tether) -> DeployerParams:
+    """Kernel parameters from a :class:`~tether_env.scenario.DeployerConfig`."""
+    total = cfg.total_length_m if cfg.total_length_m is not None else tether.length_m
+    return DeployerParams(
+        total_length_m=total,
+        min_length_m=cfg.min_length_m if cfg.min_length_m is not None else min(2000.0, tether.length_m),
+        max_speed_m_s=cfg.max_speed_m_s,
+        max_accel_m_s2=cfg.max_acceleration_m_s2, tau_s=cfg.servo_time_constant_s,
+        gain_m_s_N=cfg.tension_gain_m_s_per_N, linear_density_kg_m=tether.linear_density_kg_m)
+
+
+def command_limits(dp: DeployerParams, mode: int, strength_N: float) -> tuple[float, float]:
+    """The physical command range of a mode: reel speed (m/s) or orbiter-end tension (N)."""
+    if mode == RATE:
+        return -dp.max_speed_m_s, dp.max_speed_m_s
+    return 0.0, strength_N
+
+
+def clip_command(value: float, lo: float, hi: float, name: str = "command") -> tuple[float, bool]:
+    """Clip a command to [lo, hi]; returns (clipped value, whether it was clipped).
+    A NaN or infinite command is an error, never silently clipped."""
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name}: {value!r} is not a finite number; allowed range [{lo:g}, {hi:g}]")
+    c = min(max(v, lo), hi)
+    return c, c != v
