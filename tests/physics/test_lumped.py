@@ -95,7 +95,7 @@ def test_equilibrium_start_does_not_ring(vac):
     assert np.max(np.abs(t_eq - t_eq[0])) / t_eq[0] < 0.03
     t_un = orbiter_tension_history(_model(**{"atmosphere.density_scale": 0,
                                              "tether.initial_stretch": "unstretched"}))
-    assert t_un[0] == 0.0  # every segment exactly at its rest length
+    assert t_un[0] < 1e-5  # every segment at its rest length (to round-off in the positions)
     assert (t_un.max() - t_un.min()) / t_eq[0] > 0.10
 
 
@@ -197,6 +197,31 @@ def test_step_above_stability_limit_is_refused(vac):
     assert vac.segment_tensions(good).max() < 1.2 * vac.segment_tensions(y).max()
 
 
+def test_viscous_damping_dissipates_and_lowers_the_stability_limit():
+    """Axial dashpots (damping_ratio 1: the segment-scale modes are overdamped) only remove
+    energy (monotone decrease in vacuum); they move the highest mode's eigenvalue onto the negative
+    real axis, so the RK4 limit drops below the undamped 2 sqrt(2)/omega_max, and that lower limit
+    is real: below it neighbouring tensions stay smooth, above it the highest mode rings up."""
+    model = _model(**{"atmosphere.density_scale": 0, "tether.damping_ratio": 1.0})
+    undamped = _model(**{"atmosphere.density_scale": 0})
+    assert model.dt_stability_s < 0.5 * undamped.dt_stability_s
+    y = _model(**{"atmosphere.density_scale": 0, "tether.damping_ratio": 1.0,
+                  "tether.initial_stretch": "unstretched"}).initial_state()
+    energies = [model.energy(y)]
+    for _ in range(50):
+        assert model.advance(y, 0.0, model.default_dt(), 40)
+        energies.append(model.energy(y))
+    assert np.all(np.diff(energies) < 0.0)
+    limit = model.dt_stability_s
+    y0 = model.initial_state()
+    jump0 = np.abs(np.diff(model.segment_tensions(y0))).max()
+    for factor, ok in ((0.9, True), (1.5, False)):
+        y = y0.copy()
+        lm.advance_kernel(y, factor * limit, 20000, model.p, model.atm, model.tp, lm.make_work(model.n))
+        jump = np.abs(np.diff(model.segment_tensions(y))).max()
+        assert (jump < 2.0 * jump0) == ok
+
+
 def test_out_of_plane_tilt_moves_out_of_plane_and_conserves_angular_momentum():
     """3-D motion: a tether tilted 5 deg out of the orbit plane has beads out of the plane (ends at
     about +-(L/2) sin 5 deg), keeps moving out of plane, and in vacuum conserves the (now tilted)
@@ -262,3 +287,8 @@ def test_diagnostics_and_thermal_state(hot, air):
     assert math.isnan(air.diagnostics(0.0, air.initial_state())["temperature_max_K"])
     assert not air.diagnostics(0.0, air.initial_state())["flux_probe_W_m"].any()
     assert hot.diagnostics(0.0, hot.initial_state())["flux_probe_W_m"][5] > 0.0  # emission
+    # no reel (yet): the deployed length is the tether's, and a reel command is refused
+    assert air.deployer_state(air.initial_state()) == (pytest.approx(air.scenario.tether.length_m), 0.0, 0.0)
+    air.set_command("rate", 0.0)
+    with pytest.raises(NotImplementedError, match="no reel"):
+        air.set_command("rate", 1.0)

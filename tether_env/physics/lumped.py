@@ -543,6 +543,8 @@ class LumpedModel(TetherModel):
         )
         self.T0 = th.initial_temperature(scn, self.tp)
         self._work = make_work(n)
+        #: reel command [mode, value]: this model has no reel yet (fixed deployed length)
+        self.cmd = np.zeros(2)
         self._dt_cache: tuple[bytes, float] | None = None
 
     # --- state -------------------------------------------------------------------------------
@@ -598,7 +600,7 @@ class LumpedModel(TetherModel):
             for _ in range(200):
                 ten = self.equilibrium_tension(s, e, w2 * chord)
                 new = rest + np.maximum(ten, 0.0) * p.rest_len / p.ea
-                done = np.max(np.abs(new - seg_len)) <= 1e-14 * p.rest_len.max()
+                done = np.max(np.abs(new - seg_len)) <= 1e-13 * p.rest_len.max()
                 seg_len = new
                 s = place(seg_len)
                 if done:
@@ -647,27 +649,61 @@ class LumpedModel(TetherModel):
     # --- time stepping -------------------------------------------------------------------------
     @property
     def dt_stability_s(self) -> float:
-        """RK4 limit ``2 sqrt(2) / omega_max`` of the linearized axial chain, s.
+        """RK4 stability limit of the linearized axial chain, s.
 
-        ``omega_max^2`` is the largest eigenvalue of ``M^-1/2 K M^-1/2`` with K the free-free
-        tridiagonal stiffness of the springs ``EA / L_j`` and M the bead masses (the highest mode
-        is about ``2 sqrt(k / m_bead)``). Damping is not included (its real part barely moves the
-        limit for damping ratios up to 1).
+        Undamped (the default): ``2 sqrt(2) / omega_max`` with ``omega_max^2`` the largest
+        eigenvalue of ``M^-1/2 K M^-1/2``, K the free-free tridiagonal stiffness of the springs
+        ``EA / L_j`` and M the bead masses (the highest mode is about ``2 sqrt(k / m_bead)``).
+
+        With viscous damping the eigenvalues ``lambda`` of ``[[0, I], [-M^-1 K, -M^-1 C]]`` (C the
+        dashpots' tridiagonal matrix) leave the imaginary axis, and the limit is the largest step
+        that keeps every ``lambda dt`` inside RK4's stability region ``|R(z)| <= 1``: damping
+        ratios above about 0.6 make the highest mode overdamped and lower the limit (by ~3.7x at
+        ratio 1).
         """
         key = self.p.rest_len.tobytes()
         if self._dt_cache is None or self._dt_cache[0] != key:
-            k = self.p.ea / self.p.rest_len
-            n = self.n
-            K = np.zeros((n, n))
-            idx = np.arange(n - 1)
-            K[idx, idx] += k
-            K[idx + 1, idx + 1] += k
-            K[idx, idx + 1] -= k
-            K[idx + 1, idx] -= k
-            s = 1.0 / np.sqrt(self.p.mass)
-            lam = np.linalg.eigvalsh(s[:, None] * K * s[None, :])
-            self._dt_cache = (key, RK4_IMAG_LIMIT / math.sqrt(float(lam.max())))
+            self._dt_cache = (key, self._stability_limit())
         return self._dt_cache[1]
+
+    def _stability_limit(self) -> float:
+        n = self.n
+        idx = np.arange(n - 1)
+
+        def chain(weights):
+            A = np.zeros((n, n))
+            A[idx, idx] += weights
+            A[idx + 1, idx + 1] += weights
+            A[idx, idx + 1] -= weights
+            A[idx + 1, idx] -= weights
+            return A
+
+        K = chain(self.p.ea / self.p.rest_len)
+        s = 1.0 / np.sqrt(self.p.mass)
+        w2 = np.linalg.eigvalsh(s[:, None] * K * s[None, :])
+        undamped = RK4_IMAG_LIMIT / math.sqrt(float(w2.max()))
+        if self.p.damping_c == 0.0:
+            return undamped
+        C = chain(np.full(n - 1, self.p.damping_c))
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = -K / self.p.mass[:, None]
+        A[n:, n:] = -C / self.p.mass[:, None]
+        lam = np.linalg.eigvals(A)
+        lam = lam[np.abs(lam) > 1e-9 * np.abs(lam).max()]  # drop the rigid-body (zero) modes
+
+        def stable(h):
+            z = lam * h
+            return np.abs(1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))) <= 1.0 + 1e-12
+
+        lo, hi = 0.0, 4.0 / float(np.abs(lam).max())  # RK4's region lies within |z| < 3
+        for _ in range(100):  # bisection on the first loss of stability along each ray
+            mid = 0.5 * (lo + hi)
+            if np.all(stable(mid)):
+                lo = mid
+            else:
+                hi = mid
+        return min(lo, undamped)
 
     def default_dt(self) -> float:
         """``integrator.step_fraction`` x the stability limit, capped by ``integrator.max_dt_s``
@@ -691,6 +727,20 @@ class LumpedModel(TetherModel):
         """
         self.check_dt(dt)
         return advance_kernel(y, float(dt), int(n_steps), self.p, self.atm, self.tp, self._work) == 0
+
+    # --- deployer ----------------------------------------------------------------------------
+    def set_command(self, mode: str, value: float) -> None:
+        """The lumped model has no reel yet: its deployed length is fixed, so only a zero reel
+        speed (``"rate"``, 0 m/s) is accepted; any other command raises."""
+        if mode == "rate" and value == 0.0:
+            return
+        raise NotImplementedError(
+            f"deployer command {mode}={value!r}: the lumped model has no reel yet (fixed deployed "
+            f"length {float(self.p.rest_len.sum()):.6g} m); use model.kind=dumbbell or rigid")
+
+    def deployer_state(self, y: np.ndarray) -> tuple[float, float, float]:
+        """(deployed rest length m, reel speed m/s, reel work J): the fixed tether, no reel."""
+        return float(self.p.rest_len.sum()), 0.0, 0.0
 
     # --- outputs -----------------------------------------------------------------------------
     def _evaluate(self, y):
@@ -771,4 +821,7 @@ class LumpedModel(TetherModel):
             "flux_probe_W_m": flux[0].copy(),
             "lateral_displacement_m": perp @ lat_dir,
             "out_of_plane_m": pos @ N,
+            "deployed_length_m": float(self.p.rest_len.sum()),
+            "reel_speed_m_s": 0.0,
+            "reel_work_J": 0.0,
         }

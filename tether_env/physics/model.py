@@ -79,9 +79,9 @@ class TetherModel(abc.ABC):
         self.cmd[0] = MODES[mode]
         self.cmd[1] = value
 
-    @abc.abstractmethod
     def deployer_state(self, y: np.ndarray) -> tuple[float, float, float]:
         """(deployed rest length m, reel speed m/s, work done by the reel J)."""
+        raise NotImplementedError(f"the {self.kind} model has no deployer yet")
 
     @abc.abstractmethod
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
