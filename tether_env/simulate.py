@@ -16,8 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from tether_env import policies
+from tether_env.physics import deployer
 from tether_env.physics.model import TetherModel
 from tether_env.physics.orbit import orbit_elements
+from tether_env.policies import Policy
 from tether_env.scenario import Scenario, load_scenario
 
 
@@ -69,13 +72,10 @@ class Integrator:
             self.dt = model.default_dt() if dt is None else dt
             model.check_dt(self.dt)
         elif method == "dop853":
-            from scipy.integrate import DOP853
-
             self.dt = math.nan
-            # max_step: an adaptive step taken from the smooth approach could otherwise jump
-            # clean over the short drag pulse without any stage sampling it
-            self._solver = DOP853(model.rhs, 0.0, self.y, t_max, rtol=rtol,
-                                  atol=atol * model.state_scale(), max_step=max_step)
+            self._rtol, self._atol = rtol, atol * model.state_scale()
+            self._max_step = max_step
+            self._h = None
         else:
             raise ValueError(f"integrator.method: {method!r} is not one of 'rk4', 'dop853'")
 
@@ -92,29 +92,44 @@ class Integrator:
                 ok = self.model.advance(self.y, self.t + n * self.dt, rest, 1)
             self.t = t_next
             return ok
-        s = self._solver
-        while s.t < t_next:
+        from scipy.integrate import DOP853
+
+        # One solver per output interval, bounded at t_next: the reel command may change between
+        # intervals, so no step may straddle a boundary. max_step: an adaptive step taken from the
+        # smooth approach could otherwise jump clean over the short drag pulse.
+        s = DOP853(self.model.rhs, self.t, self.y, t_next, rtol=self._rtol, atol=self._atol,
+                   max_step=self._max_step, first_step=self._h)
+        while s.status == "running":
             msg = s.step()
             if s.status == "failed" or msg is not None:
                 return False
-        self.y = s.dense_output()(t_next) if s.t != t_next else s.y.copy()
+        self._h = min(s.step_size, self._max_step) if s.step_size else None
+        self.y = s.y.copy()
         self.t = t_next
         return bool(np.all(np.isfinite(self.y)))
 
 
 def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = None,
-             progress: bool = False) -> SimulationResult:
+             policy: str | Policy | None = None, progress: bool = False) -> SimulationResult:
     """Run ``scenario`` through its atmospheric pass.
 
     Parameters
     ----------
     scenario : a :class:`Scenario`, a path, or the name of a file in ``configs/scenarios``
     overrides : ``{"section.key": value}`` (file units) or ``["section.key=value", ...]``
+    policy : the reel policy: a :class:`~tether_env.policies.Policy` or a spec string
+        (``passive``, ``rate:<m/s>``, ``tension:<N>``, ``schedule:<file.yaml>``); default passive.
+        It is asked for a command every ``run.output_dt_s``; commands outside the deployer's
+        limits are clipped and counted (``commands_clipped``).
     progress : show a progress bar (tqdm) over simulated time
     """
     scn = load_scenario(scenario, overrides)
+    pol = policies.from_spec(policy)
+    pol.reset(scn)
     wall0 = time.perf_counter()
     model = make_model(scn)
+    limits = {mode: deployer.command_limits(model.dp, deployer.MODES[mode], scn.tether.strength_N)
+              for mode in deployer.MODES}
     y = model.initial_state()
     ig = scn.integrator
     integ = Integrator(model, y, ig.method, ig.dt_s, ig.rtol, ig.atol, scn.run.max_time_s,
@@ -137,7 +152,19 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
         rows.append(row)
         return row
 
+    n_clipped = 0
+
+    def apply_policy(row: dict) -> None:
+        nonlocal n_clipped
+        meas = {k: row[k] for k in policies.MEASUREMENTS}
+        lo, hi = limits[pol.mode]
+        value, clipped = deployer.clip_command(pol.command(meas), lo, hi, name=f"policy {pol.name} command")
+        n_clipped += clipped
+        model.set_command(pol.mode, value)
+        row["command"] = value
+
     row = record(0.0, integ.y)
+    apply_policy(row)
     outcome = None
     t_exit = None
     bar = None
@@ -161,19 +188,24 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
             break
         row = record(t_next, integ.y)
         if row["probe_altitude_m"] <= 0.0 or row["orbiter_altitude_m"] <= 0.0:
+            row["command"] = model.cmd[1]
             outcome = "impact"
             break
         passed_periapsis = passed_periapsis or row["radial_velocity_m_s"] > 0.0
         if t_exit is None and passed_periapsis and row["cm_radius_m"] >= r_start:
             t_exit = t_next
         if t_exit is not None and t_next >= t_exit + scn.run.settle_time_s - 1e-9:
+            row["command"] = model.cmd[1]
             break
+        apply_policy(row)
     if bar is not None:
         bar.close()
     wall = time.perf_counter() - wall0
 
     series = _stack(rows)
     summary = _summary(scn, model, series, integ, outcome, wall)
+    summary["policy"] = pol.name
+    summary["commands_clipped"] = int(n_clipped)
     return SimulationResult(summary=summary, series=series, scenario=scn, final_state=integ.y.copy())
 
 
@@ -221,6 +253,9 @@ def _summary(scn: Scenario, model: TetherModel, s: dict, integ: Integrator, outc
         "melting_temperature_K": scn.tether.melting_temperature_K,
         "exceeds_melting": bool(max_temp is not None and max_temp > scn.tether.melting_temperature_K),
         "min_probe_altitude_km": float(np.min(s["probe_altitude_m"]) * km),
+        "tether_length_final_km": float(s["deployed_length_m"][-1] * km),
+        "max_reel_speed_m_s": float(np.max(np.abs(s["reel_speed_m_s"]))),
+        "deployer_work_J": float(s["reel_work_J"][-1]),
         "sim_time_s": float(s["t_s"][-1]),
         "wall_time_s": wall,
     }

@@ -16,10 +16,13 @@ brake torque limit over the reel inertia)::
     v_target = gain (T_reel - u)               (mode "tension": commanded tension u, N; pays out
                                                 when the tether pulls harder than the command)
     v_target <- clip(v_target, -v_max, v_max), then limited to the speed from which the reel can
-                still stop at L_min or L_total within a_max: |v| <= sqrt(2 a_max distance)
+                still stop at L_min or L_total within a_max, |v| <= sqrt(2 a_max distance),
+                and to distance / (4 tau) near the stop (a critically damped approach)
     dv/dt    = clip((v_target - v) / tau, -a_max, a_max)
     dL_d/dt  = v
     dW/dt    = -T_reel v
+
+and hard end stops after every step (:func:`clamp`), so the limits are never exceeded.
 
 Defaults (scenario section ``deployer``) are those of flown and studied space-tether deployers:
 SEDS-1 (1993) paid out 20 km at peak speeds of a few m/s with a brake-controlled spool; YES2 (2007)
@@ -66,9 +69,22 @@ def target_speed(mode, command, tension, length, dp):
     # the speed from which the reel can still stop at the end of its travel
     room_out = max(dp.total_length_m - length, 0.0)
     room_in = max(length - dp.min_length_m, 0.0)
-    v = min(v, math.sqrt(2.0 * dp.max_accel_m_s2 * room_out))
-    v = max(v, -math.sqrt(2.0 * dp.max_accel_m_s2 * room_in))
+    # braking within a_max, and near the stop room / (4 tau): with the servo's lag tau that makes
+    # the approach critically damped (tau x'' + x' + x / (4 tau) = 0), so it does not overshoot
+    v = min(v, math.sqrt(2.0 * dp.max_accel_m_s2 * room_out), room_out / (4.0 * dp.tau_s))
+    v = max(v, -math.sqrt(2.0 * dp.max_accel_m_s2 * room_in), -room_in / (4.0 * dp.tau_s))
     return v
+
+
+@njit(cache=True)
+def clamp(length, speed, dp):
+    """The end stops, applied after each step: the deployed length never leaves
+    [L_min, L_total], and at a stop the reel cannot keep moving into it. Returns (length, speed)."""
+    if length > dp.total_length_m:
+        return dp.total_length_m, min(speed, 0.0)
+    if length < dp.min_length_m:
+        return dp.min_length_m, max(speed, 0.0)
+    return length, speed
 
 
 @njit(cache=True)

@@ -341,6 +341,10 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
             return 1
         for i in range(nst):
             y[i] = tmp[i]
+        y[I_LDEP], y[I_VREEL] = dep.clamp(y[I_LDEP], y[I_VREEL], dp)
+        if p.rigid:  # l and ldot track the reel
+            y[I_L] = y[I_LDEP]
+            y[I_LD] = y[I_VREEL]
     return 0
 
 
