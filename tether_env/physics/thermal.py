@@ -144,6 +144,53 @@ def _abs_sin(ax, ay, az, la, bx, by, bz, lb):
     return min(1.0, math.sqrt(cx * cx + cy * cy + cz * cz) / (la * lb))
 
 
+@njit(cache=True, inline="always")
+def element_fluxes_scalar(cx, cy, cz, ax, ay, az, la, vx, vy, vz, rho, T, tp):
+    """:func:`element_fluxes` on scalars, for the hot loops: centre (cx, cy, cz) m, element
+    vector (ax, ay, az) m of norm ``la`` (> 0, the caller usually has it), relative velocity
+    (vx, vy, vz) m/s. Returns (solar, ir, albedo, aero, rad), W/m (rad a positive outflux).
+    Scalars instead of arrays: no array reference counting per element in an inlined loop."""
+    d = tp.diameter_m
+    R = tp.planet_radius_m
+    sx, sy, sz = _sun_unit(tp)
+    r2 = cx * cx + cy * cy + cz * cz
+    r = math.sqrt(r2)
+
+    # eq. (26): projected width d |sin beta| facing the parallel solar rays; none in the
+    # cylindrical shadow (physics.md): behind the planet and within R of the sun-planet axis
+    proj = cx * sx + cy * sy + cz * sz
+    shadow = proj < 0.0 and r2 - proj * proj < R * R
+    solar = 0.0
+    if not shadow:
+        solar = d * tp.solar_absorptivity * tp.solar_constant_W_m2 * _abs_sin(ax, ay, az, la, sx, sy, sz, 1.0)
+
+    # eqs. (27)-(28): the planet as a blackbody at T_e seen by the whole circumference pi d
+    f = view_factor(r, R)
+    te2 = tp.planet_temperature_K * tp.planet_temperature_K
+    ir = math.pi * d * tp.ir_absorptivity * STEFAN_BOLTZMANN * f * te2 * te2
+
+    # eq. (29): reflected sunlight from the planet below; gamma from the local vertical r_hat,
+    # cos psi = r_hat . s the solar zenith angle; zero on the night side. The paper prints a_IR
+    # (not a_s) as the absorptivity here; Table 2 has a_s = a_IR, so the choice is moot there.
+    albedo = 0.0
+    if r > 0.0:
+        cos_psi = proj / r
+        if cos_psi > 0.0:
+            sin_gamma = _abs_sin(ax, ay, az, la, cx, cy, cz, r)
+            albedo = tp.albedo * tp.solar_constant_W_m2 * tp.ir_absorptivity * d * f * sin_gamma * cos_psi
+
+    # eq. (30): free-molecular heating, 0.5 rho d |v|^3 |sin theta| = 0.5 rho d |v|^2 |a x v| / |a|
+    # (zero when the flow is along the axis or absent)
+    v2 = vx * vx + vy * vy + vz * vz
+    vm = math.sqrt(v2)
+    aero = 0.5 * rho * d * v2 * vm * _abs_sin(ax, ay, az, la, vx, vy, vz, vm)
+
+    # eq. (32): grey-body emission from the circumference pi d
+    t2 = T * T
+    rad = math.pi * d * STEFAN_BOLTZMANN * tp.emissivity * t2 * t2
+    return solar, ir, albedo, aero, rad
+
+
 @njit(cache=True)
 def element_fluxes(center, axis, v_rel, rho, T, tp, out):
     """Eqs. (26), (27)-(28), (29), (30), (32) for one element; out[COND] = 0.
@@ -160,49 +207,17 @@ def element_fluxes(center, axis, v_rel, rho, T, tp, out):
         COND (always 0 here; see :func:`conduction`) and RAD (emission, a positive outflux). The net
         heating of eq. (25) is ``out[SOLAR] + out[IR] + out[ALBEDO] + out[AERO] + out[COND] - out[RAD]``.
     """
-    d = tp.diameter_m
-    R = tp.planet_radius_m
-    sx, sy, sz = _sun_unit(tp)
     ax, ay, az = axis[0], axis[1], axis[2]
     la = math.sqrt(ax * ax + ay * ay + az * az)
-    r = math.sqrt(center[0] * center[0] + center[1] * center[1] + center[2] * center[2])
-
-    # eq. (26): projected width d |sin beta| facing the parallel solar rays; none in shadow
-    if in_shadow(center, tp):
-        out[SOLAR] = 0.0
-    else:
-        out[SOLAR] = d * tp.solar_absorptivity * tp.solar_constant_W_m2 * _abs_sin(
-            ax, ay, az, la, sx, sy, sz, 1.0)
-
-    # eqs. (27)-(28): the planet as a blackbody at T_e seen by the whole circumference pi d
-    f = view_factor(r, R)
-    te2 = tp.planet_temperature_K * tp.planet_temperature_K
-    out[IR] = math.pi * d * tp.ir_absorptivity * STEFAN_BOLTZMANN * f * te2 * te2
-
-    # eq. (29): reflected sunlight from the planet below; gamma from the local vertical r_hat,
-    # cos psi = r_hat . s the solar zenith angle; zero on the night side. The paper prints a_IR
-    # (not a_s) as the absorptivity here; Table 2 has a_s = a_IR, so the choice is moot there.
-    out[ALBEDO] = 0.0
-    if r > 0.0:
-        cos_psi = (center[0] * sx + center[1] * sy + center[2] * sz) / r
-        if cos_psi > 0.0:
-            sin_gamma = _abs_sin(ax, ay, az, la, center[0], center[1], center[2], r)
-            out[ALBEDO] = (tp.albedo * tp.solar_constant_W_m2 * tp.ir_absorptivity * d * f
-                           * sin_gamma * cos_psi)
-
-    # eq. (30): free-molecular heating, 0.5 rho d |v|^3 |sin theta| = 0.5 rho d |v|^2 |a x v| / |a|
-    # (zero when the flow is along the axis or absent)
-    vx, vy, vz = v_rel[0], v_rel[1], v_rel[2]
-    v2 = vx * vx + vy * vy + vz * vz
-    vm = math.sqrt(v2)
-    out[AERO] = 0.5 * rho * d * v2 * vm * _abs_sin(ax, ay, az, la, vx, vy, vz, vm)
-
+    solar, ir, albedo, aero, rad = element_fluxes_scalar(
+        center[0], center[1], center[2], ax, ay, az, la, v_rel[0], v_rel[1], v_rel[2], rho, T, tp)
+    out[SOLAR] = solar
+    out[IR] = ir
+    out[ALBEDO] = albedo
+    out[AERO] = aero
     # conduction couples neighbours: computed by `conduction` over the whole tether
     out[COND] = 0.0
-
-    # eq. (32): grey-body emission from the circumference pi d
-    t2 = T * T
-    out[RAD] = math.pi * d * STEFAN_BOLTZMANN * tp.emissivity * t2 * t2
+    out[RAD] = rad
 
 
 @njit(cache=True)
