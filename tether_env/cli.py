@@ -22,7 +22,7 @@ def _cmd_simulate(args) -> int:
     from tether_env.simulate import simulate
 
     scn = load_scenario(args.scenario, args.set)
-    result = simulate(scn, progress=args.progress)
+    result = simulate(scn, policy=args.policy, progress=args.progress)
     if args.out:
         from tether_env.plotting import plot_result
 
@@ -60,8 +60,100 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--out", metavar="DIR", help="write timeseries.npz, summary.json and PNG plots to DIR")
     p.add_argument("--progress", action="store_true", help="show a progress bar over simulated time")
+    _add_policy(p)
     p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("sweep", help="grid or Monte Carlo runs of any scenario keys",
+                       description="Run a grid over --param axes (cartesian product) and/or Monte Carlo "
+                                   "samples of a dispersion set; write sweep.csv and plots.")
+    p.add_argument("scenario")
+    p.add_argument("--param", action="append", default=[], metavar="KEY=START:STOP:N",
+                   help="an axis in the file's units, e.g. approach.initial_radius_km=3650:3660:11 (repeatable)")
+    p.add_argument("--dispersions", choices=dispersion_names(), help="Monte Carlo dispersion set")
+    p.add_argument("--samples", type=_positive_int, default=0, help="Monte Carlo samples (per grid point)")
+    p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    p.add_argument("--executor", choices=("process", "serial", "ray"), default="process",
+                   help="local process pool (default), serial, or an existing Ray cluster")
+    p.add_argument("--workers", type=_positive_int, default=None, help="pool size (default: all cores)")
+    p.add_argument("--out", metavar="DIR", default="out/sweep", help="where sweep.csv and plots go")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    _add_policy(p)
+    p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("corridor", help="the capture corridor of one entry parameter",
+                       description="Bracket and bisect the interval of --param over which the policy "
+                                   "captures (criterion) and report its width.")
+    p.add_argument("scenario")
+    p.add_argument("--param", default="approach.initial_radius_km", help="the entry parameter (file units)")
+    p.add_argument("--range", nargs=2, type=float, metavar=("LO", "HI"), required=True,
+                   help="the search interval in the parameter's file unit")
+    p.add_argument("--scan", type=_positive_int, default=9, help="scan points before bisection")
+    p.add_argument("--tol", type=float, default=None, help="edge tolerance (default: range / 1000)")
+    p.add_argument("--criterion", choices=("within-limits", "bound", "capture"), default="within-limits",
+                   help="within-limits: bound orbit, tension <= strength, temperature <= melting")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    p.add_argument("--json", action="store_true")
+    _add_policy(p)
+    p.set_defaults(func=_cmd_corridor)
     return parser
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{v} must be >= 1")
+    return v
+
+
+def dispersion_names() -> list[str]:
+    from tether_env.dispersions import names
+
+    return names()
+
+
+def _add_policy(p) -> None:
+    p.add_argument("--policy", default="passive",
+                   help="reel policy: passive (default), rate:<m/s>, tension:<N>, schedule:<file.yaml>")
+
+
+def _cmd_sweep(args) -> int:
+    from tether_env import studies
+
+    rows = studies.sweep(args.scenario, args.param, dispersions=args.dispersions, samples=args.samples,
+                         seed=args.seed, policy=args.policy, executor=args.executor, workers=args.workers,
+                         progress=not args.json, overrides=args.set)
+    path = studies.write_table(rows, __import__("pathlib").Path(args.out) / "sweep.csv")
+    plots = studies.plot_sweep(rows, args.param, args.out)
+    if args.json:
+        print(json.dumps(rows))
+    else:
+        print(f"{len(rows)} runs -> {path}" + (f", {', '.join(map(str, plots))}" if plots else ""))
+        for r in rows[:20]:
+            print("  " + ", ".join(f"{k}={_fmt(v)}" for k, v in r.items()
+                                   if k in (*r.keys() - set(studies.SUMMARY_FIELDS), "outcome", "e_final",
+                                            "max_tension_N")))
+    return 0
+
+
+def _cmd_corridor(args) -> int:
+    from tether_env import studies
+
+    res = studies.corridor(args.scenario, args.param, args.range[0], args.range[1], n_scan=args.scan,
+                           tol=args.tol, criterion=args.criterion, policy=args.policy, overrides=args.set,
+                           progress=not args.json)
+    if args.json:
+        print(json.dumps(res.as_dict()))
+    elif res.lower is None:
+        print(f"no {args.criterion} corridor for {args.param} in [{args.range[0]:g}, {args.range[1]:g}] "
+              f"({len(res.scan)} scanned values all fail)")
+    else:
+        print(f"{args.criterion} corridor of {args.param}: [{res.lower:.6g}, {res.upper:.6g}], "
+              f"width {res.width:.6g} (edges to {res.tolerance:g})")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,7 +165,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"tether-aerocapture: error: {exc}", file=sys.stderr)
         return 2
     except ValueError as exc:
-        # invalid combinations found when building the model (e.g. a step above the stability limit)
+        # invalid combinations found when building the model (a step above the stability limit),
+        # bad --policy / --param specs
         print(f"tether-aerocapture: error: {exc}", file=sys.stderr)
         return 2
 

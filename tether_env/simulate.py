@@ -128,7 +128,8 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
     pol.reset(scn)
     wall0 = time.perf_counter()
     model = make_model(scn)
-    limits = {mode: deployer.command_limits(model.dp, deployer.MODES[mode], scn.tether.strength_N)
+    reel = deployer.from_config(scn.deployer, scn.tether)
+    limits = {mode: deployer.command_limits(reel, deployer.MODES[mode], scn.tether.strength_N)
               for mode in deployer.MODES}
     y = model.initial_state()
     ig = scn.integrator
@@ -232,6 +233,9 @@ def _summary(scn: Scenario, model: TetherModel, s: dict, integ: Integrator, outc
     strength = scn.tether.strength_N
     max_t = _nanmax(s["tension_max_N"])
     max_temp = _nanmax(s["temperature_max_K"]) if scn.thermal.enabled else None
+    bound = captured and el["apoapsis_m"] is not None and el["apoapsis_m"] < scn.planet.soi_radius_m
+    within = (max_t is not None and max_t <= strength
+              and (max_temp is None or max_temp <= scn.tether.melting_temperature_K))
     return {
         "scenario": scn.name,
         "model": scn.model.kind,
@@ -239,6 +243,9 @@ def _summary(scn: Scenario, model: TetherModel, s: dict, integ: Integrator, outc
         "dt_s": None if math.isnan(integ.dt) else integ.dt,
         "outcome": outcome,
         "captured": captured,
+        "bound_orbit": bool(bound),
+        "within_limits": bool(within),
+        "captured_within_limits": bool(bound and within),
         "e_min": float(np.min(s["eccentricity"])),
         "e_final": float(e_final),
         "periapsis_km": float(el["periapsis_m"] * km),

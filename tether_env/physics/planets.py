@@ -27,6 +27,8 @@ class Planet:
     solar_constant_W_m2: float
     albedo: float
     blackbody_temperature_K: float
+    #: Laplace sphere-of-influence radius a (m/M_sun)^(2/5), m: a captured orbit's apoapsis must lie inside
+    soi_radius_m: float = float("inf")
 
 
 #: Mars: mu and radius as used in the paper's studies (physics.md); I_s = 590 W/m^2, a = 0.150,
@@ -39,6 +41,7 @@ MARS = Planet(
     solar_constant_W_m2=590.0,
     albedo=0.150,
     blackbody_temperature_K=218.0,
+    soi_radius_m=5.77e8,  # 2.279e11 m x (6.417e23 / 1.989e30)^0.4
 )
 
 #: Earth: I_s = 1372 W/m^2, a = 0.367, T_e = 288 K from the paper's nomenclature; mu (EGM96),
@@ -51,6 +54,7 @@ EARTH = Planet(
     solar_constant_W_m2=1372.0,
     albedo=0.367,
     blackbody_temperature_K=288.0,
+    soi_radius_m=9.25e8,  # 1.496e11 m x (5.972e24 / 1.989e30)^0.4
 )
 
 PLANETS = {p.name: p for p in (MARS, EARTH)}

@@ -1,0 +1,297 @@
+"""Design studies on top of :func:`tether_env.simulate`: parameter sweeps, Monte Carlo samples and
+the capture corridor.
+
+* :func:`sweep` runs a grid (cartesian product of ``KEY=START:STOP:N`` axes, file units) or Monte
+  Carlo samples (a named dispersion set, :mod:`tether_env.dispersions`) of any scenario, on a local
+  process pool (default), serially, or on an existing Ray cluster (``executor="ray"``; Ray is an
+  optional extra imported only then). Every run is independent and deterministic, so the pool gives
+  the same numbers as the serial run.
+* :func:`corridor` finds, by a bracketing scan and bisection, the interval of one entry parameter
+  over which a policy captures into a bound orbit within the tension and temperature limits (the
+  capture corridor, as AMAT reports it for untethered aerocapture), and its width.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tether_env import dispersions as disp
+from tether_env.scenario import Scenario, ScenarioError, load_scenario
+
+#: summary fields written to the sweep table, besides the swept parameters
+SUMMARY_FIELDS = ("outcome", "captured", "bound_orbit", "within_limits", "captured_within_limits", "e_min",
+                  "e_final", "periapsis_km", "apoapsis_km", "max_tension_N", "strength_N", "max_temperature_K",
+                  "min_probe_altitude_km", "tether_length_final_km", "deployer_work_J", "sim_time_s",
+                  "wall_time_s")
+
+#: corridor success criteria: name -> summary key that must be true
+CRITERIA = {"capture": "captured", "bound": "bound_orbit", "within-limits": "captured_within_limits"}
+
+
+def parse_axis(text: str) -> tuple[str, np.ndarray]:
+    """``KEY=START:STOP:N`` -> (key, N values from START to STOP inclusive)."""
+    if "=" not in text:
+        raise ValueError(f"--param {text!r}: expected KEY=START:STOP:N, e.g. approach.initial_radius_km=3650:3660:11")
+    key, _, rng = text.partition("=")
+    parts = rng.split(":")
+    if len(parts) != 3:
+        raise ValueError(f"--param {text!r}: expected KEY=START:STOP:N")
+    try:
+        start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise ValueError(f"--param {text!r}: START and STOP must be numbers and N an integer") from None
+    if n < 1 or not (math.isfinite(start) and math.isfinite(stop)):
+        raise ValueError(f"--param {text!r}: N must be >= 1 and START, STOP finite")
+    return key.strip(), np.linspace(start, stop, n)
+
+
+def _run_one(args) -> dict:
+    """One simulation for a pool worker: (scenario, overrides, policy, extra columns) -> summary row."""
+    from tether_env.simulate import simulate
+
+    scn, overrides, policy, meta = args
+    try:
+        summ = simulate(scn, overrides, policy=policy).summary
+    except (ValueError, ScenarioError) as exc:  # an invalid point of the grid: a row, not a crash
+        summ = {"outcome": f"invalid: {exc}"}
+    row = {**meta, **overrides}
+    row.update({k: summ.get(k) for k in SUMMARY_FIELDS})
+    return row
+
+
+def _map(fn, jobs: list, executor: str, workers: int | None, progress: bool) -> list:
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), unit="run", desc="sweep")
+    out = []
+    if executor == "serial" or (executor == "process" and (workers or 1) == 1):
+        for j in jobs:
+            out.append(fn(j))
+            if bar is not None:
+                bar.update()
+    elif executor == "process":
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for r in pool.map(fn, jobs, chunksize=1):
+                out.append(r)
+                if bar is not None:
+                    bar.update()
+    elif executor == "ray":
+        try:
+            import ray
+        except ImportError:
+            raise ValueError("--executor ray: Ray is not installed; pip install 'ray[default]' "
+                             "(and start or connect to a cluster)") from None
+        if not ray.is_initialized():
+            ray.init(address="auto" if workers is None else None, num_cpus=workers,
+                     ignore_reinit_error=True)
+        remote = ray.remote(fn)
+        out = ray.get([remote.remote(j) for j in jobs])
+        if bar is not None:
+            bar.update(len(jobs))
+    else:
+        raise ValueError(f"--executor {executor!r}: expected process, serial or ray")
+    if bar is not None:
+        bar.close()
+    return out
+
+
+def sweep(scenario: Scenario | str, axes: list[str] | None = None, *, dispersions: str | None = None,
+          samples: int = 0, seed: int = 0, policy: str | None = None, executor: str = "process",
+          workers: int | None = None, progress: bool = False, overrides=None) -> list[dict]:
+    """Run a grid over ``axes`` (``KEY=START:STOP:N`` strings) and/or ``samples`` Monte Carlo draws of
+    ``dispersions``; returns one row per run (the overrides, then :data:`SUMMARY_FIELDS`)."""
+    scn = load_scenario(scenario, overrides)
+    grid_axes = [parse_axis(a) for a in (axes or [])]
+    for key, values in grid_axes:  # validate every key and the first value up front
+        scn.replace(**{key: float(values[0])})
+    points = [dict(zip([k for k, _ in grid_axes], map(float, combo), strict=True))
+              for combo in itertools.product(*[v for _, v in grid_axes])] or [{}]
+    jobs = []
+    if dispersions and samples > 0:
+        rng = np.random.default_rng(seed)
+        for point in points:
+            base = scn.replace(**point) if point else scn
+            for i in range(samples):
+                draw = disp.draw(dispersions, rng, base)
+                jobs.append((scn, {**draw, **point}, policy, {"sample": i}))
+    else:
+        jobs = [(scn, point, policy, {}) for point in points]
+    return _map(_run_one, jobs, executor, workers, progress)
+
+
+def write_table(rows: list[dict], path: str | Path) -> Path:
+    """Write sweep rows as CSV (one column per override and summary field)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    keys: list[str] = []
+    for r in rows:
+        for k in r:
+            if k not in keys:
+                keys.append(k)
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def plot_sweep(rows: list[dict], axes: list[str], out_dir: str | Path) -> list[Path]:
+    """Plots of a sweep: e_final and max tension against a 1-D axis, or a 2-D map of e_final."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    keys = [parse_axis(a)[0] for a in axes]
+    files = []
+    ok = [r for r in rows if r.get("e_final") is not None]
+    if len(keys) == 1 and ok:
+        k = keys[0]
+        x = np.array([r[k] for r in ok])
+        fig, ax = plt.subplots(1, 2, figsize=(9, 3.5))
+        ax[0].plot(x, [r["e_final"] for r in ok], "o-")
+        ax[0].axhline(1.0, color="k", lw=0.6, ls="--")
+        ax[0].set(xlabel=k, ylabel="final eccentricity")
+        ax[1].plot(x, [r["max_tension_N"] for r in ok], "o-", label="max tension")
+        ax[1].axhline(ok[0]["strength_N"], color="r", ls="--", lw=0.8, label="strength")
+        ax[1].set(xlabel=k, ylabel="tension [N]")
+        ax[1].legend()
+        for a in ax:
+            a.grid(alpha=0.3)
+        fig.tight_layout()
+        files.append(out / "sweep.png")
+        fig.savefig(files[-1], dpi=90)
+        plt.close(fig)
+    elif len(keys) == 2 and ok:
+        xs = sorted({r[keys[0]] for r in ok})
+        ys = sorted({r[keys[1]] for r in ok})
+        z = np.full((len(ys), len(xs)), np.nan)
+        for r in ok:
+            z[ys.index(r[keys[1]]), xs.index(r[keys[0]])] = r["e_final"]
+        fig, ax = plt.subplots(figsize=(6, 4.5))
+        im = ax.pcolormesh(xs, ys, z, shading="nearest", cmap="coolwarm")
+        fig.colorbar(im, ax=ax, label="final eccentricity")
+        ax.set(xlabel=keys[0], ylabel=keys[1])
+        fig.tight_layout()
+        files.append(out / "sweep.png")
+        fig.savefig(files[-1], dpi=90)
+        plt.close(fig)
+    elif ok:  # Monte Carlo: distributions
+        fig, ax = plt.subplots(1, 2, figsize=(9, 3.5))
+        ax[0].hist([r["e_final"] for r in ok], bins=30)
+        ax[0].axvline(1.0, color="k", ls="--", lw=0.6)
+        ax[0].set(xlabel="final eccentricity", ylabel="runs")
+        ax[1].hist([r["max_tension_N"] for r in ok], bins=30)
+        ax[1].axvline(ok[0]["strength_N"], color="r", ls="--", lw=0.8)
+        ax[1].set(xlabel="max tension [N]")
+        fig.tight_layout()
+        files.append(out / "sweep.png")
+        fig.savefig(files[-1], dpi=90)
+        plt.close(fig)
+    return files
+
+
+@dataclass
+class CorridorResult:
+    """The corridor of one parameter: success for ``lower <= value <= upper`` (file units)."""
+
+    key: str
+    criterion: str
+    lower: float | None
+    upper: float | None
+    #: the last failing values found just outside each edge (None where the scan range ends)
+    outside_lower: float | None
+    outside_upper: float | None
+    scan: list[tuple[float, bool]]
+    tolerance: float
+
+    @property
+    def width(self) -> float:
+        return 0.0 if self.lower is None else float(self.upper - self.lower)
+
+    def as_dict(self) -> dict:
+        return {"param": self.key, "criterion": self.criterion, "lower": self.lower, "upper": self.upper,
+                "width": self.width, "outside_lower": self.outside_lower, "outside_upper": self.outside_upper,
+                "tolerance": self.tolerance, "scan": [[v, ok] for v, ok in self.scan]}
+
+
+def corridor(scenario: Scenario | str, key: str, lo: float, hi: float, *, n_scan: int = 9, tol: float | None = None,
+             criterion: str = "within-limits", policy: str | None = None, overrides=None,
+             progress: bool = False) -> CorridorResult:
+    """Bracket and bisect the success interval of ``key`` (file units) within [lo, hi].
+
+    The scan evaluates ``n_scan`` evenly spaced values; the success run that contains the scenario's
+    own value (or else the widest) is refined at each edge by bisection between its last failing and
+    first succeeding value until the bracket is narrower than ``tol`` (default (hi - lo) / 1000).
+    Success means ``summary[CRITERIA[criterion]]``. Assumes one contiguous corridor near the edges.
+    """
+    if criterion not in CRITERIA:
+        raise ValueError(f"--criterion {criterion!r}: expected one of {', '.join(CRITERIA)}")
+    if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
+        raise ValueError(f"corridor range [{lo}, {hi}]: expected finite lo < hi")
+    if n_scan < 3:
+        raise ValueError("n_scan must be >= 3")
+    scn = load_scenario(scenario, overrides)
+    scn.replace(**{key: lo})  # validates the key
+    tol = (hi - lo) / 1000.0 if tol is None else tol
+    flag = CRITERIA[criterion]
+    from tether_env.simulate import simulate
+
+    def ok(value: float) -> bool:
+        try:
+            return bool(simulate(scn.replace(**{key: float(value)}), policy=policy).summary[flag])
+        except (ValueError, ScenarioError):
+            return False
+
+    values = np.linspace(lo, hi, n_scan)
+    scan = []
+    it = values
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(values, desc=f"corridor {key}", unit="run")
+    for v in it:
+        scan.append((float(v), ok(v)))
+    runs = []  # (i_start, i_end) of consecutive successes
+    i = 0
+    while i < n_scan:
+        if scan[i][1]:
+            j = i
+            while j + 1 < n_scan and scan[j + 1][1]:
+                j += 1
+            runs.append((i, j))
+            i = j + 1
+        else:
+            i += 1
+    if not runs:
+        return CorridorResult(key, criterion, None, None, None, None, scan, tol)
+    sec, _, field = key.partition(".")
+    nominal = float(scn.raw.get(sec, {}).get(field, np.nan)) if scn.raw else np.nan
+    containing = [r for r in runs if values[r[0]] <= nominal <= values[r[1]]]
+    i0, i1 = containing[0] if containing else max(runs, key=lambda r: r[1] - r[0])
+
+    def bisect(good: float, bad: float) -> tuple[float, float]:
+        while abs(good - bad) > tol:
+            mid = 0.5 * (good + bad)
+            if ok(mid):
+                good = mid
+            else:
+                bad = mid
+        return good, bad
+
+    lower, out_lo = (float(values[i0]), None) if i0 == 0 else bisect(float(values[i0]), float(values[i0 - 1]))
+    upper, out_hi = ((float(values[i1]), None) if i1 == n_scan - 1
+                     else bisect(float(values[i1]), float(values[i1 + 1])))
+    return CorridorResult(key, criterion, lower, upper, out_lo, out_hi, scan, tol)
