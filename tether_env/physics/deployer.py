@@ -16,7 +16,7 @@ brake torque limit over the reel inertia)::
     v_target = gain (T_reel - u)               (mode "tension": commanded tension u, N; pays out
                                                 when the tether pulls harder than the command)
     v_target <- clip(v_target, -v_max, v_max), then limited to the speed from which the reel can
-                still stop at L_min or L_total within a_max, |v| <= sqrt(2 a_max distance),
+                still stop at L_min or L_total at half of a_max, |v| <= sqrt(a_max distance),
                 and to distance / (4 tau) near the stop (a critically damped approach)
     dv/dt    = clip((v_target - v) / tau, -a_max, a_max)
     dL_d/dt  = v
@@ -69,10 +69,11 @@ def target_speed(mode, command, tension, length, dp):
     # the speed from which the reel can still stop at the end of its travel
     room_out = max(dp.total_length_m - length, 0.0)
     room_in = max(length - dp.min_length_m, 0.0)
-    # braking within a_max, and near the stop room / (4 tau): with the servo's lag tau that makes
-    # the approach critically damped (tau x'' + x' + x / (4 tau) = 0), so it does not overshoot
-    v = min(v, math.sqrt(2.0 * dp.max_accel_m_s2 * room_out), room_out / (4.0 * dp.tau_s))
-    v = max(v, -math.sqrt(2.0 * dp.max_accel_m_s2 * room_in), -room_in / (4.0 * dp.tau_s))
+    # brake on a curve that needs only half the acceleration limit, so the lagging servo can follow
+    # it; near the stop room / (4 tau) makes the approach critically damped
+    # (tau x'' + x' + x / (4 tau) = 0), so the reel comes to rest at the stop, not through it
+    v = min(v, math.sqrt(dp.max_accel_m_s2 * room_out), room_out / (4.0 * dp.tau_s))
+    v = max(v, -math.sqrt(dp.max_accel_m_s2 * room_in), -room_in / (4.0 * dp.tau_s))
     return v
 
 
