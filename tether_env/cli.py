@@ -96,7 +96,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     _add_policy(p)
     p.set_defaults(func=_cmd_corridor)
+
+    p = sub.add_parser("reproduce", help="regenerate the paper's section V: figures and a claims report",
+                       description="Run the paper's studies (Figs. 4-15) and write PNG figures and report.md.")
+    p.add_argument("--out", metavar="DIR", default="docs/reproduction", help="output directory")
+    p.add_argument("--quick", action="store_true", help="a reduced set (a minute or two)")
+    p.set_defaults(func=_cmd_reproduce)
     return parser
+
+
+def _cmd_reproduce(args) -> int:
+    from tether_env.reproduce import reproduce
+
+    path = reproduce(args.out, quick=args.quick)
+    print(f"report: {path}")
+    return 0
 
 
 def _positive_int(text: str) -> int:

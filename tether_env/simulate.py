@@ -46,6 +46,8 @@ class SimulationResult:
     series: dict[str, np.ndarray]
     scenario: Scenario
     final_state: np.ndarray = field(repr=False, default=None)
+    #: the model that ran (for interpreting recorded states)
+    model: TetherModel | None = field(repr=False, default=None)
 
     def save(self, out_dir: str | Path) -> Path:
         """Write ``timeseries.npz`` (one array per series key, SI units; ``t_s`` first axis)
@@ -110,7 +112,8 @@ class Integrator:
 
 
 def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = None,
-             policy: str | Policy | None = None, progress: bool = False) -> SimulationResult:
+             policy: str | Policy | None = None, progress: bool = False,
+             record_states: bool = False) -> SimulationResult:
     """Run ``scenario`` through its atmospheric pass.
 
     Parameters
@@ -122,6 +125,7 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
         It is asked for a command every ``run.output_dt_s``; commands outside the deployer's
         limits are clipped and counted (``commands_clipped``).
     progress : show a progress bar (tqdm) over simulated time
+    record_states : also keep the full state vector at every sample (``series["state"]``)
     """
     scn = load_scenario(scenario, overrides)
     pol = policies.from_spec(policy)
@@ -150,6 +154,8 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
                "eccentricity": el["eccentricity"], "specific_energy_J_kg": el["specific_energy_J_kg"],
                "radial_velocity_m_s": float(r_cm @ v_cm / np.linalg.norm(r_cm))}
         row.update(model.diagnostics(t, y))
+        if record_states:
+            row["state"] = y.copy()
         rows.append(row)
         return row
 
@@ -207,7 +213,8 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
     summary = _summary(scn, model, series, integ, outcome, wall)
     summary["policy"] = pol.name
     summary["commands_clipped"] = int(n_clipped)
-    return SimulationResult(summary=summary, series=series, scenario=scn, final_state=integ.y.copy())
+    return SimulationResult(summary=summary, series=series, scenario=scn, final_state=integ.y.copy(),
+                            model=model)
 
 
 def _stack(rows: list[dict]) -> dict[str, np.ndarray]:
