@@ -35,7 +35,7 @@ only on a taut segment, and the total tension is clipped at zero.
 
 Thermal model (``thermal.enabled``): element j's centre is the midpoint of its two beads, its
 relative velocity the mean of theirs and its density the density at the centre; the fluxes come
-from :func:`tether_env.physics.thermal.element_fluxes` and :func:`~tether_env.physics.thermal.
+from :func:`tether_env.physics.thermal.element_fluxes_scalar` (inlined) and :func:`~tether_env.physics.thermal.
 conduction`, and eq. (25): ``dT_j/dt = (Q_solar + Q_IR + Q_albedo + Q_aero + Q_cond - Q_rad) /
 (rho_lin c_m)``. The temperature enters the spring's rest length (thermal strain, eqs. 19-21).
 With the thermal model off the temperatures are constant (``dT/dt = 0``) and cause no strain.
@@ -77,7 +77,6 @@ RK4_IMAG_LIMIT = 2.0 * math.sqrt(2.0)
 # reference-counts the array arguments (the atmosphere table, the element vectors) on every bead
 # and element, which costs about 10 % of the RHS. Same operations, bit-identical results.
 _density = njit(inline="always")(atm_mod.density.py_func)
-_element_fluxes = njit(inline="always")(th.element_fluxes.py_func)
 
 
 class LumpedParams(NamedTuple):
@@ -105,11 +104,8 @@ class RhsScratch(NamedTuple):
     """Scratch arrays of :func:`rhs_core`, allocated once (:func:`make_scratch`)."""
 
     bead: np.ndarray  # (6, n): v_rel x, y, z (m/s), |v_rel| (m/s), density (kg/m^3), -mu/|r|^3 (1/s^2)
-    seg: np.ndarray  # (4, n - 1): tension force T p/|p| x, y, z (N), projected length |p||sin th| (m)
-    center: np.ndarray  # (3,) element centre, m
-    axis: np.ndarray  # (3,) element vector, m
-    vmean: np.ndarray  # (3,) element mean relative velocity, m/s
-    flux: np.ndarray  # (6,) one element's fluxes, W/m
+    seg: np.ndarray  # (5, n - 1): tension force T p/|p| x, y, z (N), projected length |p||sin th| (m),
+    #                  length |p| (m)
 
 
 class Rk4Work(NamedTuple):
@@ -128,8 +124,7 @@ def n_state(n: int) -> int:
 
 def make_scratch(n: int) -> RhsScratch:
     """The scratch arrays :func:`rhs_core` needs for an ``n``-bead tether."""
-    return RhsScratch(np.zeros((6, n)), np.zeros((4, n - 1)), np.zeros(3), np.zeros(3), np.zeros(3),
-                      np.zeros(6))
+    return RhsScratch(np.zeros((6, n)), np.zeros((5, n - 1)))
 
 
 def make_work(n: int) -> Rk4Work:
@@ -239,6 +234,7 @@ def rhs_core(y, p, atm, tp, dydt, tension, fluxes, ws):
                 qz = px * my - py * mx
                 proj = math.sqrt((qx * qx + qy * qy + qz * qz) / m2)
         seg[3, j] = proj
+        seg[4, j] = length
 
     # pass 3, per bead: acceleration = gravity + (spring + drag forces) / m, eq. (17).
     # Drag coefficient x area: eq. (22) for the end bodies, eq. (23) for inner beads (half of each
@@ -279,22 +275,22 @@ def rhs_core(y, p, atm, tp, dydt, tension, fluxes, ws):
 
     # thermal elements, eq. (25): centre = midpoint, v_rel = mean of the two beads', rho at the centre
     if p.thermal:
-        center = ws.center
-        axis = ws.axis
-        vmean = ws.vmean
-        fl = ws.flux
         for j in range(nseg):
             a = 3 * j
             c = a + 3
-            for q in range(3):
-                center[q] = 0.5 * (y[a + q] + y[c + q])
-                axis[q] = y[c + q] - y[a + q]
-                vmean[q] = 0.5 * (bead[q, j] + bead[q, j + 1])
-            rho_c = _density(math.sqrt(center[0] * center[0] + center[1] * center[1]
-                                              + center[2] * center[2]), atm)
-            _element_fluxes(center, axis, vmean, rho_c, y[it + j], tp, fl)
-            for q in range(6):
-                fluxes[j, q] = fl[q]
+            cx = 0.5 * (y[a] + y[c])
+            cy = 0.5 * (y[a + 1] + y[c + 1])
+            cz = 0.5 * (y[a + 2] + y[c + 2])
+            rho_c = _density(math.sqrt(cx * cx + cy * cy + cz * cz), atm)
+            solar, ir, albedo, aero, rad = th.element_fluxes_scalar(
+                cx, cy, cz, y[c] - y[a], y[c + 1] - y[a + 1], y[c + 2] - y[a + 2], seg[4, j],
+                0.5 * (bead[0, j] + bead[0, j + 1]), 0.5 * (bead[1, j] + bead[1, j + 1]),
+                0.5 * (bead[2, j] + bead[2, j + 1]), rho_c, y[it + j], tp)
+            fluxes[j, th.SOLAR] = solar
+            fluxes[j, th.IR] = ir
+            fluxes[j, th.ALBEDO] = albedo
+            fluxes[j, th.AERO] = aero
+            fluxes[j, th.RAD] = rad
         cond = dydt[it:]
         th.conduction(y[it:], rest_len, tp, cond)  # W/m, written in place, then converted
         inv_c = 1.0 / p.heat_capacity_per_m
@@ -322,8 +318,7 @@ def rhs_kernel(y, p, atm, tp, dydt, tension, fluxes):
     fluxes : (n - 1, 6) float64, written: element heat fluxes, W/m (zeros when thermal is off)
     """
     n = p.n
-    ws = RhsScratch(np.empty((6, n)), np.empty((4, n - 1)), np.empty(3), np.empty(3), np.empty(3),
-                    np.empty(6))
+    ws = RhsScratch(np.empty((6, n)), np.empty((5, n - 1)))
     rhs_core(y, p, atm, tp, dydt, tension, fluxes, ws)
 
 
