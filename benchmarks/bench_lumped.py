@@ -1,6 +1,6 @@
 """Benchmark of the lumped-mass tether kernels (a script, not a test): prints figures.
 
-    python benchmarks/bench_lumped.py [--quick]
+    python benchmarks/bench_lumped.py [--quick] [--step-fraction F]
 
 Figures, for the paper's 30 masses at a state near periapsis (t = 280 s, drag active):
 
@@ -9,7 +9,8 @@ Figures, for the paper's 30 masses at a state near periapsis (t = 280 s, drag ac
 * ns per RK4 step and per bead-step (step time / n);
 * the numpy RHS (``rhs_numpy``) in the same run, and the ratio numpy / jitted;
 * wall and CPU time of advancing paper_thermal (lumped) from t = 0 to 600 s at the default step
-  in one ``advance`` call, and its multiple of real time (paper_calibrated too, for comparison).
+  in one ``advance`` call, and its multiple of real time (paper_calibrated too, for comparison);
+  ``--step-fraction`` overrides ``integrator.step_fraction`` to time a proposed default step.
 
 Acceptance targets (the issue): jitted RHS >= 50x faster than numpy; the 600 s pass >= 5000x real
 time. Every time is the best of several repeats; CPU (process) time is reported beside wall time
@@ -34,9 +35,9 @@ from tether_env.scenario import load_scenario  # noqa: E402
 
 
 @njit(cache=True)
-def _rhs_loop(y, p, atm, tp, dydt, tension, fluxes, ws, n_calls):
+def _rhs_loop(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, n_calls):
     for _ in range(n_calls):
-        lm.rhs_core(y, p, atm, tp, dydt, tension, fluxes, ws)
+        lm.rhs_core(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws)
 
 
 def _best(fn, repeats):
@@ -60,22 +61,22 @@ def _state_near_periapsis(model, t=280.0):
 
 def bench_rhs(name, model, quick):
     y = _state_near_periapsis(model)
-    n = model.n
-    p, atm, tp = model.p, model.atm, model.tp
-    dydt, ten, flux = np.empty(model.n_state), np.empty(n - 1), np.empty((n - 1, 6))
-    ws = lm.make_scratch(n)
+    n, nm = model.n, model.n_max
+    p, atm, tp, dp, cmd = model.p, model.atm, model.tp, model.dp, model.cmd
+    dydt, ten, flux = np.zeros(model.n_state), np.empty(nm - 1), np.empty((nm - 1, 6))
+    ws = lm.make_scratch(nm)
     calls = 20_000 if quick else 200_000
-    _rhs_loop(y, p, atm, tp, dydt, ten, flux, ws, 10)  # compile / warm up
-    w, c = _best(lambda: _rhs_loop(y, p, atm, tp, dydt, ten, flux, ws, calls), 5)
+    _rhs_loop(y, p, atm, tp, dp, cmd, dydt, ten, flux, ws, 10)  # compile / warm up
+    w, c = _best(lambda: _rhs_loop(y, p, atm, tp, dp, cmd, dydt, ten, flux, ws, calls), 5)
     kern = c / calls
 
     py_calls = 2_000 if quick else 20_000
 
     def from_python():
         for _ in range(py_calls):
-            lm.rhs_kernel(y, p, atm, tp, dydt, ten, flux)
+            lm.rhs_kernel(y, p, atm, tp, dp, cmd, dydt, ten, flux)
 
-    lm.rhs_kernel(y, p, atm, tp, dydt, ten, flux)
+    lm.rhs_kernel(y, p, atm, tp, dp, cmd, dydt, ten, flux)
     _, cpy = _best(from_python, 3)
     disp = cpy / py_calls
 
@@ -83,18 +84,18 @@ def bench_rhs(name, model, quick):
 
     def numpy_loop():
         for _ in range(np_calls):
-            lm.rhs_numpy(y, p, atm, tp)
+            lm.rhs_numpy(y, p, atm, tp, dp, cmd)
 
     numpy_loop()
     _, cnp = _best(numpy_loop, 3)
     tnp = cnp / np_calls
 
     steps = 2_000 if quick else 20_000
-    work = lm.make_work(n)
+    work = lm.make_work(nm)
     dt = model.default_dt()
     yy = y.copy()
-    lm.advance_kernel(yy, dt, 2, p, atm, tp, work)
-    _, cst = _best(lambda: lm.advance_kernel(y.copy(), dt, steps, p, atm, tp, work), 3)
+    lm.advance_kernel(yy, dt, 2, p, atm, tp, dp, cmd, work)
+    _, cst = _best(lambda: lm.advance_kernel(y.copy(), dt, steps, p, atm, tp, dp, cmd, work), 3)
     step = cst / steps
     print(f"{name:<32s} RHS (jitted loop) {kern * 1e9:8.0f} ns   from Python {disp * 1e9:8.0f} ns   "
           f"numpy {tnp * 1e6:8.1f} us   numpy/jitted {tnp / kern:6.0f}x   "
@@ -116,15 +117,18 @@ def bench_pass(name, model, t_end=600.0):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions")
+    ap.add_argument("--step-fraction", type=float, default=None,
+                    help="override integrator.step_fraction (default: the scenarios' own)")
     args = ap.parse_args()
     cpu = platform.processor() or platform.machine()
     print(f"python {platform.python_version()}, numpy {np.__version__}, {cpu}, {os.cpu_count()} CPUs, "
           f"load average {os.getloadavg()[0]:.2f}")
-    cold = lm.LumpedModel(load_scenario("paper_calibrated", {"model.kind": "lumped"}))
-    hot = lm.LumpedModel(load_scenario("paper_thermal"))
+    step = {} if args.step_fraction is None else {"integrator.step_fraction": args.step_fraction}
+    cold = lm.LumpedModel(load_scenario("paper_calibrated", {"model.kind": "lumped", **step}))
+    hot = lm.LumpedModel(load_scenario("paper_thermal", step))
     print(f"n = {cold.n} masses; default dt = {cold.default_dt():.5f} s "
-          f"(stability limit {cold.dt_stability_s:.5f} s x step_fraction "
-          f"{cold.scenario.integrator.step_fraction:g})")
+          f"(step_fraction {cold.scenario.integrator.step_fraction:g} x the chain's stability limit "
+          f"{cold.dt_stability_initial_s:.5f} s; worst case over the reel's range {cold.dt_stability_s:.5f} s)")
     k0, n0 = bench_rhs("paper_calibrated (thermal off)", cold, args.quick)
     k1, n1 = bench_rhs("paper_thermal (thermal on)", hot, args.quick)
     x0 = bench_pass("paper_calibrated (thermal off)", cold)

@@ -1,10 +1,10 @@
 """Scenarios: one typed, validated, frozen object loaded from YAML.
 
 A scenario file is grouped by subsystem (``approach``, ``orbiter``, ``probe``, ``tether``,
-``thermal``, ``atmosphere``, ``model``, ``integrator``, ``run``) and every key names its unit
-(``radius_km``, ``alpha0_deg``). Loading converts to SI exactly once, here; everything downstream
-is SI. A file may start from another with ``base: other.yaml`` (resolved next to it) and override
-any subset of keys.
+``thermal``, ``atmosphere``, ``model``, ``integrator``, ``run``, and the optional ``deployer`` and
+``mission``) and every key names its unit (``radius_km``, ``alpha0_deg``). Loading converts to SI
+exactly once, here; everything downstream is SI. A file may start from another with
+``base: other.yaml`` (resolved next to it) and override any subset of keys.
 
 Each dataclass field carries its YAML key, unit factor and allowed range in its metadata, so the
 schema, the conversion and the error messages come from one place.
@@ -201,13 +201,33 @@ class DeployerConfig:
 
 
 @dataclass(frozen=True)
+class MissionConfig:
+    """What the mission asks of the pass: the orbit that counts as a capture and the working limits
+    (the Gymnasium environment's terminal reward, penalties and constraint costs). Optional section:
+    by default any orbit bound inside the planet's sphere of influence counts."""
+
+    target_apoapsis_m: float | None = spec(
+        "target_apoapsis_km", KM, lo=0.0, lo_open=True, optional=True, default=None,
+        doc="null: any bound orbit with its apoapsis inside the sphere of influence")
+    apoapsis_tolerance: float = spec("apoapsis_tolerance", lo=0.0, lo_open=True, hi=1.0, default=0.1,
+                                     doc="half-width of the target apoapsis band, fraction of the target")
+    tension_limit_fraction: float = spec("tension_limit_fraction", lo=0.0, lo_open=True, hi=1.0, default=0.8,
+                                         doc="working tension limit, fraction of the breaking strength")
+    temperature_limit_K: float | None = spec(
+        "temperature_limit_K", lo=0.0, lo_open=True, optional=True, default=None,
+        doc="working temperature limit; null: 80 % of the melting temperature")
+    slack_tension_N: float = spec("slack_tension_N", lo=0.0, default=1.0,
+                                  doc="the tether counts as slack where its tension is at or below this")
+
+
+@dataclass(frozen=True)
 class IntegratorConfig:
     """Time integration: fixed-step RK4 kernel, or scipy's DOP853 as the reference."""
 
     method: str = spec("method", choices=("rk4", "dop853"))
     dt_s: float | None = spec("dt_s", lo=0.0, lo_open=True, optional=True, default=None,
                               doc="null: derived from the stability limit and step_fraction")
-    step_fraction: float = spec("step_fraction", lo=0.0, lo_open=True, hi=1.0, default=0.25,
+    step_fraction: float = spec("step_fraction", lo=0.0, lo_open=True, hi=1.0, default=0.75,
                                 doc="default step as a fraction of the RK4 stability limit")
     max_dt_s: float = spec("max_dt_s", lo=0.0, lo_open=True, default=0.1,
                            doc="accuracy cap on the default step (resolves the drag pulse)")
@@ -241,6 +261,7 @@ class Scenario:
     integrator: IntegratorConfig
     run: RunConfig
     deployer: DeployerConfig
+    mission: MissionConfig
     name: str = "scenario"
     source: str = "<dict>"
     #: the validated mapping in file units, kept so overrides start from the file's own values
@@ -269,10 +290,11 @@ _SECTIONS: dict[str, type] = {
     "integrator": IntegratorConfig,
     "run": RunConfig,
     "deployer": DeployerConfig,
+    "mission": MissionConfig,
 }
 
 #: sections a file may leave out (every key has a default)
-_OPTIONAL_SECTIONS = {"deployer"}
+_OPTIONAL_SECTIONS = {"deployer", "mission"}
 
 
 def _coerce(value: Any, typ: type, meta: dict, where: str) -> Any:
@@ -400,6 +422,10 @@ def _check_consistency(scn: Scenario) -> None:
     if dep.min_length_m is not None and not dep.min_length_m <= scn.tether.length_m:
         raise ScenarioError(f"{src}: key 'deployer.min_length_km': value {dep.min_length_m / KM:g} is longer "
                             f"than the deployed tether.length_km {scn.tether.length_m / KM:g}; expected <= it")
+    t_lim = scn.mission.temperature_limit_K
+    if t_lim is not None and t_lim > scn.tether.melting_temperature_K:
+        raise ScenarioError(f"{src}: key 'mission.temperature_limit_K': value {t_lim:g} is above "
+                            f"tether.melting_temperature_K {scn.tether.melting_temperature_K:g}; expected <= it")
     if scn.atmosphere.kind == "table" and not scn.atmosphere.table_file:
         raise ScenarioError(f"{src}: key 'atmosphere.table_file' is missing; required when "
                             f"atmosphere.kind is 'table'")

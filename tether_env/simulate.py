@@ -107,6 +107,7 @@ class Integrator:
                 return False
         self._h = min(s.step_size, self._max_step) if s.step_size else None
         self.y = s.y.copy()
+        self.model.post_step(self.y)
         self.t = t_next
         return bool(np.all(np.isfinite(self.y)))
 

@@ -57,7 +57,7 @@ model:
 integrator:
   method: rk4                      # rk4 (fixed-step numba kernel) | dop853 (scipy reference)
   dt_s: null                       # null: step_fraction x the RK4 stability limit of the model
-  step_fraction: 0.25
+  step_fraction: 0.75              # RK4 vs DOP853 e_final within 4e-10 at 0.25..1.0 (lumped)
   max_dt_s: 0.1                    # accuracy cap on the default step (drag-pulse resolution)
   rtol: 1.0e-10                    # dop853 only
   atol: 1.0e-12                    # dop853 only, relative to each state component's scale

@@ -65,16 +65,14 @@ def test_slack_segment_carries_exactly_zero_tension(air):
     damped = _model(**{"tether.damping_ratio": 0.5})
     for model in (air, damped):
         y = model.initial_state()
-        n = model.n
-        pos = y[:3 * n].reshape(n, 3)
-        vel = y[3 * n:6 * n].reshape(n, 3)
+        pos, vel, _ = model._slices(y)  # views into y
         j = 10  # segment j joins beads j and j + 1: move bead j + 1 half-way toward bead j
         pos[j + 1] = pos[j] + 0.5 * (pos[j + 1] - pos[j])
         vel[j + 1] = vel[j] + 5.0 * (pos[j + 1] - pos[j]) / np.linalg.norm(pos[j + 1] - pos[j])
         ten = model.segment_tensions(y)
         assert ten[j] == 0.0
         assert ten[j + 1] > 0.0 and ten[j - 1] > 0.0
-        assert lm.rhs_numpy(y, model.p, model.atm, model.tp)[1][j] == 0.0
+        assert lm.rhs_numpy(y, model.p, model.atm, model.tp, model.dp, model.cmd)[1][j] == 0.0
 
 
 def test_equilibrium_start_does_not_ring(vac):
@@ -106,37 +104,49 @@ def test_jitted_rhs_equals_py_func_and_numpy(which, request):
     paper_thermal, aerodynamic heating active)."""
     model = request.getfixturevalue(which)
     y = _run(model, model.initial_state(), 280.0)
-    n = model.n
     d = model.diagnostics(280.0, y)
     assert d["probe_altitude_m"] < 110e3  # in the atmosphere
-    args = (y, model.p, model.atm, model.tp)
+    a, b, c = rhs_three_ways(model, y)
+    n = model.n
+    temps = slice(6 * model.n_max, 6 * model.n_max + n - 1)
+    if which == "hot":
+        assert a[2][:, 3].max() > 1.0  # aerodynamic heating, W/m, is on
+        assert np.abs(a[0][temps]).max() > 0.0
+    else:
+        assert not a[2].any() and not a[0][temps].any()
+
+
+def rhs_three_ways(model, y):
+    """The jitted RHS, its .py_func and the numpy reference at ``y`` (with the model's reel
+    command), checked to agree to round-off; returns them as (dydt, tension, fluxes) each, over
+    the active beads."""
+    nm = model.n_max
+    n = model.n_active(y)
+    args = (y, model.p, model.atm, model.tp, model.dp, model.cmd)
 
     def jit():
-        out = (np.empty(model.n_state), np.empty(n - 1), np.empty((n - 1, 6)))
+        out = (np.zeros(model.n_state), np.empty(nm - 1), np.empty((nm - 1, 6)))
         lm.rhs_kernel(*args, *out)
-        return out
+        return out[0], out[1][:n - 1], out[2][:n - 1]
 
     def py():
-        out = (np.empty(model.n_state), np.empty(n - 1), np.empty((n - 1, 6)))
-        lm.rhs_core.py_func(*args, *out, lm.make_scratch(n))
-        return out
+        out = (np.zeros(model.n_state), np.empty(nm - 1), np.empty((nm - 1, 6)))
+        lm.rhs_core.py_func(*args, *out, lm.make_scratch(nm))
+        return out[0], out[1][:n - 1], out[2][:n - 1]
 
     a, b, c = jit(), py(), lm.rhs_numpy(*args)
-    acc = slice(3 * n, 6 * n)
+    acc = slice(3 * nm, 6 * nm)
+    rest = slice(6 * nm, None)  # temperatures and the reel
     for other in (b, c):
-        np.testing.assert_array_equal(other[0][:3 * n], a[0][:3 * n])  # dr/dt = v
+        np.testing.assert_array_equal(other[0][:3 * nm], a[0][:3 * nm])  # dr/dt = v
         # accelerations: round-off relative to the largest (gravity, ~3 m/s^2)
         np.testing.assert_allclose(other[0][acc], a[0][acc], rtol=1e-12,
                                    atol=1e-14 * np.abs(a[0][acc]).max())
-        np.testing.assert_allclose(other[0][6 * n:], a[0][6 * n:], rtol=1e-11,
-                                   atol=1e-12 * max(1.0, np.abs(a[0][6 * n:]).max()))
+        np.testing.assert_allclose(other[0][rest], a[0][rest], rtol=1e-11,
+                                   atol=1e-12 * max(1.0, np.abs(a[0][rest]).max()))
         np.testing.assert_allclose(other[1], a[1], rtol=1e-12)
-        np.testing.assert_allclose(other[2], a[2], rtol=1e-12, atol=1e-12 * np.abs(a[2]).max())
-    if which == "hot":
-        assert a[2][:, 3].max() > 1.0  # aerodynamic heating, W/m, is on
-        assert np.abs(a[0][6 * n:]).max() > 0.0
-    else:
-        assert not a[2].any() and not a[0][6 * n:].any()
+        np.testing.assert_allclose(other[2], a[2], rtol=1e-12, atol=1e-12 * max(np.abs(a[2]).max(), 1e-300))
+    return a, b, c
 
 
 def _kepler_position(mu, a, e, nu0, t):
@@ -175,11 +185,13 @@ def test_short_stiff_tether_centre_of_mass_follows_kepler():
 def test_step_above_stability_limit_is_refused(vac):
     """The RK4 limit 2 sqrt(2)/omega_max of the axial chain (omega_max ~ 2 sqrt(k/m_bead) for the
     inner beads) is enforced with the limit in the message; above it the highest mode grows."""
-    limit = vac.dt_stability_s
-    k = vac.p.ea / vac.p.rest_len[0]
-    m_bead = vac.p.mass[1]
-    assert limit == pytest.approx(2.0 * math.sqrt(2.0) / (2.0 * math.sqrt(k / m_bead)), rel=0.01)
-    assert vac.default_dt() == pytest.approx(0.25 * limit)
+    limit = vac.dt_stability_s  # the worst case over the shapes the reel can reach (test_deployer)
+    k = vac.p.ea / vac.p.seg_len
+    m_bead = vac.p.m_inner
+    uniform = vac.dt_stability_initial_s
+    assert uniform == pytest.approx(2.0 * math.sqrt(2.0) / (2.0 * math.sqrt(k / m_bead)), rel=0.01)
+    assert 0.9 * uniform < limit < uniform  # the short orbiter-side segment lowers it by ~7 %
+    assert vac.default_dt() == pytest.approx(vac.scenario.integrator.step_fraction * uniform)
     y = vac.initial_state()
     with pytest.raises(ValueError, match=f"{limit:.6g}"):
         vac.advance(y, 0.0, 1.01 * limit, 1)
@@ -189,11 +201,13 @@ def test_step_above_stability_limit_is_refused(vac):
     # the limit is real: the kernel itself, at 1.5x, rings the tether up by orders of magnitude
     # (or blows up, reporting it and keeping the last finite state); at 0.9x it does not
     bad = y.copy()
-    status = lm.advance_kernel(bad, 1.5 * limit, 3000, vac.p, vac.atm, vac.tp, lm.make_work(vac.n))
+    status = lm.advance_kernel(bad, 1.5 * limit, 3000, vac.p, vac.atm, vac.tp, vac.dp, vac.cmd,
+                               lm.make_work(vac.n_max))
     assert np.all(np.isfinite(bad))
     assert status == 1 or vac.segment_tensions(bad).max() > 10 * vac.segment_tensions(y).max()
     good = y.copy()
-    assert lm.advance_kernel(good, 0.9 * limit, 3000, vac.p, vac.atm, vac.tp, lm.make_work(vac.n)) == 0
+    assert lm.advance_kernel(good, 0.9 * limit, 3000, vac.p, vac.atm, vac.tp, vac.dp, vac.cmd,
+                             lm.make_work(vac.n_max)) == 0
     assert vac.segment_tensions(good).max() < 1.2 * vac.segment_tensions(y).max()
 
 
@@ -217,7 +231,8 @@ def test_viscous_damping_dissipates_and_lowers_the_stability_limit():
     jump0 = np.abs(np.diff(model.segment_tensions(y0))).max()
     for factor, ok in ((0.9, True), (1.5, False)):
         y = y0.copy()
-        lm.advance_kernel(y, factor * limit, 20000, model.p, model.atm, model.tp, lm.make_work(model.n))
+        lm.advance_kernel(y, factor * limit, 20000, model.p, model.atm, model.tp, model.dp, model.cmd,
+                          lm.make_work(model.n_max))
         jump = np.abs(np.diff(model.segment_tensions(y))).max()
         assert (jump < 2.0 * jump0) == ok
 
@@ -246,9 +261,8 @@ def test_equilibrium_tension_profile_is_the_hanging_chain_formula(vac):
     signed distance from the CM along the chord e), recomputed here from the state itself. The
     profile rises from the probe end to the centre of mass (each inner bead adds its load)."""
     y = vac.initial_state()
-    n = vac.n
-    pos = y[:3 * n].reshape(n, 3)
-    m = vac.p.mass
+    pos, _, _ = vac._slices(y)
+    m = vac.masses(y)
     r_cm, v_cm = vac.cm_state(y)
     e = (pos[-1] - pos[0]) / np.linalg.norm(pos[-1] - pos[0])
     s = (pos - r_cm) @ e
@@ -287,8 +301,27 @@ def test_diagnostics_and_thermal_state(hot, air):
     assert math.isnan(air.diagnostics(0.0, air.initial_state())["temperature_max_K"])
     assert not air.diagnostics(0.0, air.initial_state())["flux_probe_W_m"].any()
     assert hot.diagnostics(0.0, hot.initial_state())["flux_probe_W_m"][5] > 0.0  # emission
-    # no reel (yet): the deployed length is the tether's, and a reel command is refused
-    assert air.deployer_state(air.initial_state()) == (pytest.approx(air.scenario.tether.length_m), 0.0, 0.0)
-    air.set_command("rate", 0.0)
-    with pytest.raises(NotImplementedError, match="no reel"):
-        air.set_command("rate", 1.0)
+    # the reel starts at rest with the whole tether deployed
+    y = air.initial_state()
+    assert air.deployer_state(y) == (air.scenario.tether.length_m, 0.0, 0.0)
+    d = air.diagnostics(0.0, y)
+    assert d["n_beads"] == air.n and d["tension_reel_N"] == d["tension_orbiter_N"]
+    assert d["deployed_length_m"] == air.scenario.tether.length_m
+
+
+def test_passive_run_leaves_the_reel_untouched():
+    """With the reel holding (policy passive, no stowed tether) the deployer changes nothing: the
+    deployed length stays exactly L, the reel at rest, no work, no bead added or removed, and the
+    orbiter-side segment keeps exactly the nominal rest length (so the passive lumped model is the
+    fixed-length model of section III.B)."""
+    from tether_env.simulate import simulate
+
+    res = simulate("paper_calibrated", LUMPED)
+    s = res.series
+    L = res.scenario.tether.length_m
+    assert np.all(s["deployed_length_m"] == L)
+    assert np.all(s["reel_speed_m_s"] == 0.0) and np.all(s["reel_work_J"] == 0.0)
+    assert np.all(s["n_beads"] == res.scenario.model.n_masses)
+    assert res.model.remesh_events == (0, 0)
+    rest = res.model.rest_lengths(res.final_state)
+    assert np.all(rest == rest[0])

@@ -507,6 +507,10 @@ class DumbbellModel(TetherModel):
     def _length(self, y) -> float:
         return float(y[I_L])
 
+    def bead_positions(self, y) -> np.ndarray:
+        """Inertial positions of the probe and the orbiter, (2, 3), m."""
+        return body_positions(y, self.p)
+
     def deployer_state(self, y) -> tuple[float, float, float]:
         """(deployed rest length m, reel speed m/s, reel work J)."""
         return float(y[I_LDEP]), float(y[I_VREEL]), float(y[I_WREEL])

@@ -1,9 +1,10 @@
 """The 3-D lumped-mass thermo-elastic tether of section III.B (``model.kind = "lumped"``).
 
-The tether is ``n`` point masses (beads) joined by ``n - 1`` massless, tension-only springs, which
-are also the ``n - 1`` thermal elements of section IV. Bead 0 is the probe (the paper's mass 1),
-bead ``n - 1`` the orbiter (mass n). Each bead carries half of each adjacent segment's mass; the
-end bodies carry their own mass plus half a segment (physics.md, "Lumped-mass model").
+The tether is ``N`` point masses (beads) joined by ``N - 1`` massless, tension-only springs, which
+are also the ``N - 1`` thermal elements of section IV. Bead 0 is the probe (the paper's mass 1),
+bead ``N - 1`` the orbiter (mass n). Each bead carries half of each adjacent segment's mass; the
+end bodies carry their own mass plus half a segment (physics.md, "Lumped-mass model"). ``N``
+starts at ``model.n_masses`` and changes while the reel pays out or reels in (see "Deployer").
 
 Equations of motion
 -------------------
@@ -15,7 +16,7 @@ inertial positions instead of the relative ones: the coordinates are a linear, i
 paper's (``r_j = R + sum_k p_k``, eqs. 12-13), the generalized speeds are the same, and so are the
 dynamics. For bead j::
 
-    m_j dv_j/dt = F_j^g + F_j^s + F_j^drag                                        eq. (17)
+    m_j dv_j/dt = F_j^g + F_j^s + F_j^drag [+ F_j^reel]                            eq. (17)
     F_j^g    = -mu m_j R_j / |R_j|^3                                              eq. (18)
     F_j^s    = T_j e_j - T_{j-1} e_{j-1}                                          eqs. (19)-(21)
     T_j      = max(0, EA/L_j (|p_j| - L_j (1 + xi (T_j - T_ref))) [+ c d|p_j|/dt])
@@ -35,24 +36,98 @@ only on a taut segment, and the total tension is clipped at zero.
 
 Thermal model (``thermal.enabled``): element j's centre is the midpoint of its two beads, its
 relative velocity the mean of theirs and its density the density at the centre; the fluxes come
-from :func:`tether_env.physics.thermal.element_fluxes_scalar` (inlined) and :func:`~tether_env.physics.thermal.
-conduction`, and eq. (25): ``dT_j/dt = (Q_solar + Q_IR + Q_albedo + Q_aero + Q_cond - Q_rad) /
-(rho_lin c_m)``. The temperature enters the spring's rest length (thermal strain, eqs. 19-21).
-With the thermal model off the temperatures are constant (``dT/dt = 0``) and cause no strain.
+from :func:`tether_env.physics.thermal.element_fluxes_scalar` (inlined) and
+:func:`~tether_env.physics.thermal.conduction`, and eq. (25): ``dT_j/dt = (Q_solar + Q_IR +
+Q_albedo + Q_aero + Q_cond - Q_rad) / (rho_lin c_m)``. The temperature enters the spring's rest
+length (thermal strain, eqs. 19-21). With the thermal model off the temperatures are constant
+(``dT/dt = 0``) and cause no strain.
 
-State vector (flat float64, length ``7 n - 1``)::
+Deployer (issue 4 item 2)
+-------------------------
+The reel sits on the orbiter, so the length changes at the orbiter end. The reel state
+``[L_d, v_reel, W_reel]`` (:mod:`tether_env.physics.deployer`: deployed rest length, reel speed,
+reel work) is part of the state, driven by :func:`~tether_env.physics.deployer.reel_derivatives`
+with the tension of the orbiter-side segment as the tension at the reel, and clamped to the end
+stops after every RK4 step. The scheme keeps the physics of the chain exact between remeshings:
 
-    y = [r_0 .. r_{n-1} (n x 3, m, inertial from the planet's centre),
-         v_0 .. v_{n-1} (n x 3, m/s, inertial),
-         T_0 .. T_{n-2} (n - 1, K, element temperatures)]
+* **Inner segments keep their rest length** ``l_s = L / (n - 1)`` (the nominal length,
+  ``L = tether.length`` and ``n = model.n_masses`` at the start). The orbiter-side segment
+  ``N - 2`` has the rest length ``lam = L_d - (N - 2) l_s``, so ``dlam/dt = v_reel``: it grows or
+  shrinks continuously with the reel. (Evaluated as ``l_s + ((L_d - L) - (N - n) l_s)``, which
+  is exactly ``l_s`` while the reel has not moved.)
+* **Masses follow the segment lengths**: inner beads ``rho l_s``; the probe ``m_probe +
+  rho l_s / 2``; bead ``b = N - 2`` next to the orbiter ``rho (l_s + lam) / 2``; the orbiter
+  ``m_orbiter + rho (L_total - L_d) + rho lam / 2`` (the stowed tether rides on it). The total
+  ``m_probe + m_orbiter + rho L_total`` is constant (to round-off in the sum).
+* **Mass transfer with momentum**: while paying out, ``dm_b/dt = rho v / 2 = -dm_o/dt`` (the
+  orbiter loses ``rho v`` of stowed tether and gains half of the segment growth). That mass was on
+  the orbiter, so it arrives at bead b with the orbiter's velocity. Newton for the variable-mass
+  bead, ``d(m_b v_b)/dt = F_b + mdot v_o`` and ``d(m_o v_o)/dt = F_o - mdot v_o``, gives::
+
+        m_b dv_b/dt = F_b + mdot (v_o - v_b),    m_o dv_o/dt = F_o          (v_reel > 0)
+        m_o dv_o/dt = F_o + |mdot| (v_b - v_o),  m_b dv_b/dt = F_b          (v_reel < 0)
+
+  (reeling in, the mass leaves bead b with ``v_b`` and joins the orbiter). ``sum m v`` then obeys
+  ``d/dt sum m v = sum F`` exactly: linear momentum is conserved without external forces. The
+  merging of velocities is inelastic: it dissipates ``|mdot| |v_o - v_b|^2 / 2``. (The mass also
+  moves from ``r_o`` to ``r_b``, so ``sum m r x v`` is not exactly conserved while reeling: it
+  changes at ``mdot (r_b - r_o) x v_o``, a discretisation effect of lumping the growing segment's
+  mass half to each end; the lumped centre of mass moves at ``(sum m v - rho v p / 2) / M``, which
+  is the momentum of a uniformly strained segment whose material flows out of the reel.)
+* **Energy**: with the rest length of a strained segment growing, its elastic energy
+  ``EA s^2 / (2 lam)`` (``s = |p| - lam``) changes at ``-T (1 + eps/2) v`` (``eps = s / lam``)
+  for fixed ends, so without external forces ``d(KE + E_el)/dt = -T v - T eps v / 2 -
+  |mdot| |v_o - v_b|^2 / 2``: the reel work ``W_reel = -int T v dt`` (:mod:`~tether_env.physics.
+  deployer`: tension times the rest-length speed), minus the strain energy that the newly deployed
+  (unstrained) tether takes up, ``T eps / 2`` per metre (given back when it is reeled in), minus the
+  mass-transfer loss. The strain term is ``eps / 2 ~ 0.4 %`` of the reel work at the paper's
+  tensions (tests/physics/test_deployer.py measures every term).
+* **Band and remeshing** (between RK4 steps only, in :func:`advance_kernel`): when ``lam`` exceeds
+  ``1.5 l_s`` the segment is split by a new bead on its chord at ``l_s`` from bead b (position and
+  velocity interpolated linearly at ``f = l_s / lam``; it takes ``rho (lam - l_s)/2`` from bead b
+  and ``rho l_s / 2`` from the orbiter, so mass, momentum and the centre of mass are conserved
+  exactly, and for a straight uniformly strained segment the elastic energy too; both halves keep
+  the segment's temperature). When ``lam`` drops below ``0.5 l_s`` bead b is removed: its mass goes
+  to bead ``N - 3`` (``rho lam / 2``) and to the orbiter (``rho l_s / 2``) with its momentum, and the
+  merged element's temperature is the length-weighted mean (heat conserved). Splits and merges
+  dissipate a little kinetic energy (the inelastic averaging of the neighbours' velocities, 60-130 J
+  each in the paper's spin, ~1e-5 of the reel work per event). A remeshing happens at a step
+  boundary, so its instant is quantised by the step: results while reeling converge only to
+  ~1e-7 in the final eccentricity (passive runs are unaffected). The bead count stays within
+  ``[2, n_max]``; ``n_max`` is what ``L_total`` allows.
+* **Newly deployed tether starts at the reel's temperature** (``deployer.reel_temperature_K``,
+  default ``T_ref``): ``dT_last/dt += v (T_reel - T_last) / lam`` for ``v > 0`` (reeling in, the
+  tether leaves at its own temperature).
+* The RK4 stability limit :attr:`LumpedModel.dt_stability_s` is that of the shortest last segment
+  the band allows (``0.5 l_s``; ~7 % below the uniform chain's for 30 masses). The default step
+  stays ``step_fraction`` x the limit of the chain as built (so passive runs are unchanged bit for
+  bit), never above the worst case.
+
+State vector (flat float64, length ``7 n_max + 3``, preallocated for ``n_max`` beads)::
+
+    y = [r_0 .. r_{n_max-1} (n_max x 3, m, inertial from the planet's centre),
+         v_0 .. v_{n_max-1} (n_max x 3, m/s, inertial),
+         T_0 .. T_{n_max-2} (n_max - 1, K, element temperatures),
+         L_d (m), v_reel (m/s), W_reel (J), N (the active bead count, an integer stored as float)]
+
+Only the first ``N`` beads and ``N - 1`` elements are active; the orbiter is bead ``N - 1``. The
+inactive entries are zero, are never read and have zero derivative. Without a deployer range
+(``deployer.total_length_km`` equal to the tether length) ``n_max = n``.
 
 Kernels
 -------
 :func:`rhs_kernel` (and :func:`rhs_core`, the same with caller-provided scratch), :func:`advance_kernel`
-(fixed-step RK4 with a non-finite guard) and :func:`rhs_numpy` (the same right-hand side in plain
-numpy, vectorised over the beads: the reference for tests and the benchmark). All take the kernel
-parameters :class:`LumpedParams`, :class:`~tether_env.physics.atmosphere.AtmosphereParams` and
-:class:`~tether_env.physics.thermal.ThermalParams`, built once by :class:`LumpedModel`.
+(fixed-step RK4 with a non-finite guard, the reel's end stops and the remeshing) and
+:func:`rhs_numpy` (the same right-hand side in plain numpy, vectorised over the beads: the
+reference for tests and the benchmark). All take the kernel parameters :class:`LumpedParams`,
+:class:`~tether_env.physics.atmosphere.AtmosphereParams`,
+:class:`~tether_env.physics.thermal.ThermalParams` and
+:class:`~tether_env.physics.deployer.DeployerParams`, built once by :class:`LumpedModel`, and the
+reel command ``cmd = [mode, value]``.
+
+DOP853 (``integrator.method: dop853``) integrates the same right-hand side but cannot remesh
+(scipy owns its steps): the last segment then keeps growing or shrinking outside the band, which is
+exact physics but stiffens the chain when it gets short.
 """
 
 from __future__ import annotations
@@ -65,28 +140,43 @@ import numpy as np
 from numba import njit
 
 from tether_env.physics import atmosphere as atm_mod
+from tether_env.physics import deployer as dep
 from tether_env.physics import thermal as th
 from tether_env.physics.model import TetherModel
 from tether_env.physics.orbit import hyperbola_state
 
 #: RK4's stability limit on the imaginary axis: |lambda dt| <= 2 sqrt(2).
 RK4_IMAG_LIMIT = 2.0 * math.sqrt(2.0)
+#: the orbiter-side segment is split above SPLIT_FRACTION x l_s and merged below MERGE_FRACTION x l_s
+SPLIT_FRACTION = 1.5
+MERGE_FRACTION = 0.5
 
-# The atmosphere's and the thermal model's own kernels, compiled from their own source for
-# numba-IR inlining into rhs_core (the physics is not copied): a call to the shared dispatchers
-# reference-counts the array arguments (the atmosphere table, the element vectors) on every bead
-# and element, which costs about 10 % of the RHS. Same operations, bit-identical results.
+# The atmosphere's own kernel, compiled from its own source for numba-IR inlining into rhs_core
+# (the physics is not copied): a call to the shared dispatcher reference-counts the array arguments
+# (the atmosphere table) on every bead and element, which costs about 10 % of the RHS. Same
+# operations, bit-identical results. (The thermal fluxes use thermal.element_fluxes_scalar, which
+# is inline="always" itself.)
 _density = njit(inline="always")(atm_mod.density.py_func)
 
 
 class LumpedParams(NamedTuple):
     """Kernel-side lumped-model parameters (SI). Built once by :class:`LumpedModel`."""
 
-    n: int  # number of beads, probe (0) and orbiter (n - 1) included
+    n_max: int  # capacity: the largest bead count the deployer's range allows
+    n0: int  # bead count at the start (model.n_masses), probe and orbiter included
     mu: float  # gravitational parameter, m^3/s^2
-    mass: np.ndarray  # (n,) bead masses, kg
-    inv_mass: np.ndarray  # (n,) 1 / mass, 1/kg
-    rest_len: np.ndarray  # (n - 1,) segment rest lengths L_j at T_ref, m (a deployer may change them)
+    seg_len: float  # l_s, rest length of the inner segments at T_ref, m
+    length0: float  # L, the deployed rest length at the start (lam = l_s there), m
+    length_total: float  # L_total, deployed + stowed, m
+    rho_lin: float  # tether mass per unit length, kg/m
+    m_probe: float  # probe body, kg
+    m_orbiter: float  # orbiter body without the stowed tether, kg
+    m_inner: float  # inner bead mass rho l_s, kg
+    inv_m_inner: float  # 1 / m_inner, 1/kg
+    m_probe_bead: float  # probe bead with an inner segment: m_probe + rho l_s / 2, kg
+    inv_m_probe_bead: float  # 1 / m_probe_bead, 1/kg
+    split_len: float  # split the orbiter-side segment above this rest length, m
+    merge_len: float  # merge it into its neighbour below this rest length, m
     ea: float  # axial stiffness EA = E pi d^2 / 4, N
     damping_c: float  # viscous axial damping coefficient 2 zeta sqrt(EA rho_lin), N s/m
     cda_probe: float  # probe C_D * area, m^2
@@ -98,73 +188,119 @@ class LumpedParams(NamedTuple):
     xi: float  # coefficient of thermal expansion used in the rest length (0 when thermal is off), 1/K
     t_ref: float  # reference temperature of the rest lengths, K
     heat_capacity_per_m: float  # rho_lin * c_m, J/(m K)
+    t_reel: float  # temperature of the tether leaving the reel, K
 
 
 class RhsScratch(NamedTuple):
     """Scratch arrays of :func:`rhs_core`, allocated once (:func:`make_scratch`)."""
 
-    bead: np.ndarray  # (6, n): v_rel x, y, z (m/s), |v_rel| (m/s), density (kg/m^3), -mu/|r|^3 (1/s^2)
-    seg: np.ndarray  # (5, n - 1): tension force T p/|p| x, y, z (N), projected length |p||sin th| (m),
+    bead: np.ndarray  # (6, n_max): v_rel x, y, z (m/s), |v_rel| (m/s), density (kg/m^3), -mu/|r|^3 (1/s^2)
+    seg: np.ndarray  # (5, n_max - 1): tension force T p/|p| x, y, z (N), projected length |p||sin th| (m),
     #                  length |p| (m)
+    rest: np.ndarray  # (n_max - 1,) rest lengths at T_ref, m
 
 
 class Rk4Work(NamedTuple):
     """Work arrays of :func:`advance_kernel`, allocated once (:func:`make_work`)."""
 
-    stages: np.ndarray  # (4, 7n - 1): start of step, stage state, weighted sum, stage derivative
-    tension: np.ndarray  # (n - 1,)
-    fluxes: np.ndarray  # (n - 1, 6)
+    stages: np.ndarray  # (4, 7 n_max + 3): start of step, stage state, weighted sum, stage derivative
+    tension: np.ndarray  # (n_max - 1,)
+    fluxes: np.ndarray  # (n_max - 1, 6)
     scratch: RhsScratch
+    events: np.ndarray  # (2,) int64: splits and merges done by advance_kernel (accumulated)
 
 
-def n_state(n: int) -> int:
-    """Length of the state vector of an ``n``-bead tether: positions, velocities, temperatures."""
-    return 6 * n + (n - 1)
+def n_state(n_max: int) -> int:
+    """Length of the state vector for ``n_max`` beads: positions, velocities, temperatures, reel
+    [L_d, v_reel, W_reel] and the active bead count."""
+    return 7 * n_max + 3
 
 
-def make_scratch(n: int) -> RhsScratch:
-    """The scratch arrays :func:`rhs_core` needs for an ``n``-bead tether."""
-    return RhsScratch(np.zeros((6, n)), np.zeros((5, n - 1)))
+def state_index(n_max: int) -> dict[str, int]:
+    """Offsets into the state: first velocity, first temperature, L_d, v_reel, W_reel, N."""
+    i = 7 * n_max - 1
+    return {"v": 3 * n_max, "T": 6 * n_max, "L_d": i, "v_reel": i + 1, "W_reel": i + 2, "N": i + 3}
 
 
-def make_work(n: int) -> Rk4Work:
-    """The preallocated work arrays of :func:`advance_kernel` for an ``n``-bead tether."""
-    return Rk4Work(np.zeros((4, n_state(n))), np.zeros(n - 1), np.zeros((n - 1, 6)), make_scratch(n))
+def make_scratch(n_max: int) -> RhsScratch:
+    """The scratch arrays :func:`rhs_core` needs for up to ``n_max`` beads."""
+    return RhsScratch(np.zeros((6, n_max)), np.zeros((5, n_max - 1)), np.zeros(n_max - 1))
+
+
+def make_work(n_max: int) -> Rk4Work:
+    """The preallocated work arrays of :func:`advance_kernel` for up to ``n_max`` beads."""
+    return Rk4Work(np.zeros((4, n_state(n_max))), np.zeros(n_max - 1), np.zeros((n_max - 1, 6)),
+                   make_scratch(n_max), np.zeros(2, dtype=np.int64))
 
 
 # ------------------------------------------------------------------------------------------------
 # kernels
 # ------------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
-def rhs_core(y, p, atm, tp, dydt, tension, fluxes, ws):
-    """dy/dt of the lumped tether (eqs. 17-23 and 25), with caller-provided scratch ``ws``.
+def last_rest_length(length_deployed, n_active, p):
+    """Rest length ``lam = L_d - (N - 2) l_s`` of the orbiter-side segment, m, evaluated as
+    ``l_s + ((L_d - L) - (N - n) l_s)`` (exactly ``l_s`` while the reel has not moved).
+    Plain Python (cheap to call from Python); the kernels inline its jitted twin."""
+    return p.seg_len + ((length_deployed - p.length0) - (n_active - p.n0) * p.seg_len)
 
-    Three passes over the beads and segments (kinematics, gravity and per-bead flow; spring
-    forces and projected lengths per segment; assembly per bead), then the thermal elements.
-    Density is evaluated once per bead (drag) and once per element centre (heating).
+
+def end_masses(length_deployed, lam, n_active, p):
+    """(m_b, m_o): masses of bead ``N - 2`` (next to the orbiter; the probe when N = 2) and of
+    the orbiter with its stowed tether ``rho (L_total - L_d)``, kg. Plain Python; the kernels
+    inline its jitted twin (the same operations, so the same values)."""
+    left = p.m_probe if n_active == 2 else 0.5 * (p.rho_lin * p.seg_len)
+    half = 0.5 * (p.rho_lin * lam)
+    m_b = left + half
+    m_o = (p.m_orbiter + p.rho_lin * (p.length_total - length_deployed)) + half
+    return m_b, m_o
+
+
+_last_rest_length = njit(inline="always")(last_rest_length)
+_end_masses = njit(inline="always")(end_masses)
+
+
+@njit(cache=True, error_model="numpy")
+def rhs_core(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws):
+    """dy/dt of the lumped tether (eqs. 17-23 and 25, the reel and its mass transfer), with
+    caller-provided scratch ``ws``.
+
+    Three passes over the active beads and segments (kinematics, gravity and per-bead flow; spring
+    forces and projected lengths per segment; assembly per bead, with the reel's mass transfer at
+    the orbiter end), then the thermal elements and the reel. Density is evaluated once per bead
+    (drag) and once per element centre (heating).
 
     Parameters
     ----------
-    y : (7n - 1,) state (module docstring), SI
+    y : (7 n_max + 3,) state (module docstring), SI
     p : LumpedParams
     atm : AtmosphereParams
     tp : ThermalParams
-    dydt : (7n - 1,) float64, written: the state derivative
-    tension : (n - 1,) float64, written: segment tensions, N
-    fluxes : (n - 1, 6) float64, written: element heat fluxes per unit length, W/m, in the order of
-        :data:`tether_env.physics.thermal.FLUX_NAMES` (zeros when the thermal model is off)
+    dp : DeployerParams
+    cmd : (2,) float64: the reel command held over the step, [mode (deployer.RATE or TENSION), value]
+    dydt : (7 n_max + 3,) float64, written: the state derivative (zero for the inactive entries)
+    tension : (n_max - 1,) float64, written for the N - 1 active segments: tensions, N
+    fluxes : (n_max - 1, 6) float64, written for the active elements: heat fluxes per unit length,
+        W/m, in the order of :data:`tether_env.physics.thermal.FLUX_NAMES` (zeros when the thermal
+        model is off)
     ws : RhsScratch from :func:`make_scratch`, overwritten
     """
-    n = p.n
+    nm = p.n_max
+    iv = 3 * nm  # first velocity component
+    it = 6 * nm  # first temperature
+    il = 7 * nm - 1  # deployed length; then reel speed, reel work, bead count
+    n = int(y[il + 3])
     nseg = n - 1
-    iv = 3 * n  # first velocity component
-    it = 6 * n  # first temperature
+    length_d = y[il]
+    v_reel = y[il + 1]
+    lam = _last_rest_length(length_d, n, p)
+    m_b, m_o = _end_masses(length_d, lam, n, p)
+    inv_m_b = 1.0 / m_b
+    inv_m_o = 1.0 / m_o
     mu = p.mu
     w = atm.omega_rad_s
     bead = ws.bead
     seg = ws.seg
-    rest_len = p.rest_len
-    inv_mass = p.inv_mass
+    rest_len = ws.rest
+    ls = p.seg_len
 
     # pass 1, per bead: dr/dt = v; gravity factor, eq. (18); v_rel = v - omega x r (omega along +Z);
     # density once per bead
@@ -195,7 +331,8 @@ def rhs_core(y, p, atm, tp, dydt, tension, fluxes, ws):
             drag_on = True
 
     # pass 2, per segment: tension-only springs, eqs. (19)-(21), with thermal strain and optional
-    # viscous damping; the segment's projected length normal to its mean relative flow, eq. (23)
+    # viscous damping; the segment's projected length normal to its mean relative flow, eq. (23).
+    # Inner segments have the rest length l_s, the orbiter-side one lam (the reel's).
     for j in range(nseg):
         a = 3 * j
         c = a + 3
@@ -203,13 +340,15 @@ def rhs_core(y, p, atm, tp, dydt, tension, fluxes, ws):
         py = y[c + 1] - y[a + 1]
         pz = y[c + 2] - y[a + 2]
         length = math.sqrt(px * px + py * py + pz * pz)
-        rest = rest_len[j]
+        rest0 = ls if j < nseg - 1 else lam
+        rest_len[j] = rest0
+        rest = rest0
         if p.xi != 0.0:
             rest = rest * (1.0 + p.xi * (y[it + j] - p.t_ref))
         stretch = length - rest
         ten = 0.0
         if stretch > 0.0:
-            ten = p.ea / rest_len[j] * stretch
+            ten = p.ea / rest0 * stretch
             if p.damping_c != 0.0:
                 rate = (px * (y[iv + c] - y[iv + a]) + py * (y[iv + c + 1] - y[iv + a + 1])
                         + pz * (y[iv + c + 2] - y[iv + a + 2])) / length
@@ -239,7 +378,13 @@ def rhs_core(y, p, atm, tp, dydt, tension, fluxes, ws):
     # pass 3, per bead: acceleration = gravity + (spring + drag forces) / m, eq. (17).
     # Drag coefficient x area: eq. (22) for the end bodies, eq. (23) for inner beads (half of each
     # adjacent segment's projected area; end bodies too if end_tether_drag).
+    # Reel mass transfer (module docstring): paying out, mdot = rho v / 2 reaches bead N - 2 with
+    # the orbiter's velocity; reeling in, it reaches the orbiter with bead N - 2's velocity.
     half_cd_d = 0.25 * p.cd_tether * p.diameter  # 1/2 C_Dt x d/2
+    kb = n - 2
+    mdot = 0.5 * p.rho_lin * v_reel
+    ob = iv + 3 * nseg  # orbiter velocity
+    bb = iv + 3 * kb  # bead N - 2's velocity
     for k in range(n):
         b = iv + 3 * k
         fx = 0.0
@@ -267,8 +412,23 @@ def rhs_core(y, p, atm, tp, dydt, tension, fluxes, ws):
             fx -= dr * bead[0, k]
             fy -= dr * bead[1, k]
             fz -= dr * bead[2, k]
+        if k == kb:
+            im = inv_m_b
+            if v_reel > 0.0:
+                fx += mdot * (y[ob] - y[bb])
+                fy += mdot * (y[ob + 1] - y[bb + 1])
+                fz += mdot * (y[ob + 2] - y[bb + 2])
+        elif k == nseg:
+            im = inv_m_o
+            if v_reel < 0.0:
+                fx -= mdot * (y[bb] - y[ob])
+                fy -= mdot * (y[bb + 1] - y[ob + 1])
+                fz -= mdot * (y[bb + 2] - y[ob + 2])
+        elif k == 0:
+            im = p.inv_m_probe_bead
+        else:
+            im = p.inv_m_inner
         g = bead[5, k]
-        im = inv_mass[k]
         dydt[b] = g * y[3 * k] + fx * im
         dydt[b + 1] = g * y[3 * k + 1] + fy * im
         dydt[b + 2] = g * y[3 * k + 2] + fz * im
@@ -291,48 +451,124 @@ def rhs_core(y, p, atm, tp, dydt, tension, fluxes, ws):
             fluxes[j, th.ALBEDO] = albedo
             fluxes[j, th.AERO] = aero
             fluxes[j, th.RAD] = rad
-        cond = dydt[it:]
-        th.conduction(y[it:], rest_len, tp, cond)  # W/m, written in place, then converted
+        cond = dydt[it:it + nseg]
+        th.conduction(y[it:it + nseg], rest_len[:nseg], tp, cond)  # W/m, written in place, then converted
         inv_c = 1.0 / p.heat_capacity_per_m
         for j in range(nseg):
             fluxes[j, th.COND] = cond[j]
             dydt[it + j] = (fluxes[j, th.SOLAR] + fluxes[j, th.IR] + fluxes[j, th.ALBEDO]
                             + fluxes[j, th.AERO] + fluxes[j, th.COND] - fluxes[j, th.RAD]) * inv_c
+        if v_reel > 0.0:
+            # newly deployed tether enters the last element at the reel's temperature
+            dydt[it + nseg - 1] += v_reel * (p.t_reel - y[it + nseg - 1]) / lam
     else:
         for j in range(nseg):
             dydt[it + j] = 0.0
             for q in range(6):
                 fluxes[j, q] = 0.0
 
+    # the inactive beads and elements do not move
+    for i in range(3 * n, 3 * nm):
+        dydt[i] = 0.0
+        dydt[iv + i] = 0.0
+    for i in range(it + nseg, il):
+        dydt[i] = 0.0
+
+    # the reel, driven by the tension of the orbiter-side segment
+    dl, dv, dw = dep.reel_derivatives(length_d, v_reel, cmd[1], tension[nseg - 1], dp, int(cmd[0]))
+    dydt[il] = dl
+    dydt[il + 1] = dv
+    dydt[il + 2] = dw
+    dydt[il + 3] = 0.0
+
 
 @njit(cache=True, error_model="numpy")
-def rhs_kernel(y, p, atm, tp, dydt, tension, fluxes):
+def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, tension, fluxes):
     """dy/dt of the lumped tether: :func:`rhs_core` with its scratch allocated here.
 
     Parameters
     ----------
-    y : (7n - 1,) state, SI
-    p, atm, tp : LumpedParams, AtmosphereParams, ThermalParams
-    dydt : (7n - 1,) float64, written
-    tension : (n - 1,) float64, written: segment tensions, N
-    fluxes : (n - 1, 6) float64, written: element heat fluxes, W/m (zeros when thermal is off)
+    y : (7 n_max + 3,) state, SI
+    p, atm, tp, dp : LumpedParams, AtmosphereParams, ThermalParams, DeployerParams
+    cmd : (2,) reel command [mode, value]
+    dydt : (7 n_max + 3,) float64, written
+    tension : (n_max - 1,) float64, written for the active segments: tensions, N
+    fluxes : (n_max - 1, 6) float64, written for the active elements: heat fluxes, W/m (zeros when
+        thermal is off)
     """
-    n = p.n
-    ws = RhsScratch(np.empty((6, n)), np.empty((5, n - 1)))
-    rhs_core(y, p, atm, tp, dydt, tension, fluxes, ws)
+    nm = p.n_max
+    ws = RhsScratch(np.empty((6, nm)), np.empty((5, nm - 1)), np.empty(nm - 1))
+    rhs_core(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws)
 
 
 @njit(cache=True, error_model="numpy")
-def advance_kernel(y, dt, n_steps, p, atm, tp, work):
-    """Classical RK4 for ``n_steps`` steps of ``dt`` (s), in place on ``y``.
+def remesh(y, p):
+    """Split or merge the orbiter-side segment when its rest length leaves the band
+    ``[merge_len, split_len]`` (module docstring). In place on ``y``; between RK4 steps only.
+
+    Returns +1 (a bead was inserted), -1 (a bead was removed) or 0.
+    """
+    nm = p.n_max
+    iv = 3 * nm
+    it = 6 * nm
+    il = 7 * nm - 1
+    n = int(y[il + 3])
+    lam = _last_rest_length(y[il], n, p)
+    if lam > p.split_len and n < nm:
+        # insert bead n - 1 on the chord at l_s from bead b = n - 2; the orbiter moves to slot n
+        kb = n - 2
+        ko = n - 1
+        f = p.seg_len / lam
+        for q in range(3):
+            rb, ro = y[3 * kb + q], y[3 * ko + q]
+            vb, vo = y[iv + 3 * kb + q], y[iv + 3 * ko + q]
+            y[3 * n + q] = ro
+            y[iv + 3 * n + q] = vo
+            y[3 * ko + q] = rb + f * (ro - rb)
+            y[iv + 3 * ko + q] = vb + f * (vo - vb)
+        y[it + n - 1] = y[it + n - 2]  # both halves keep the segment's temperature
+        y[il + 3] = n + 1
+        return 1
+    if lam < p.merge_len and n > 2:
+        # remove bead b = n - 2: rho lam / 2 to bead a = n - 3, rho l_s / 2 to the orbiter, each
+        # with bead b's velocity (momentum conserved); the orbiter moves to slot n - 2
+        ka = n - 3
+        kb = n - 2
+        ko = n - 1
+        m_b, m_o = _end_masses(y[il], lam, n, p)
+        m_a = p.m_probe_bead if ka == 0 else p.m_inner
+        dm_a = 0.5 * (p.rho_lin * lam)
+        dm_o = m_b - dm_a  # rho l_s / 2 (m_b's other half: exact mass bookkeeping)
+        for q in range(3):
+            vb = y[iv + 3 * kb + q]
+            y[iv + 3 * ka + q] = (m_a * y[iv + 3 * ka + q] + dm_a * vb) / (m_a + dm_a)
+            y[iv + 3 * kb + q] = (m_o * y[iv + 3 * ko + q] + dm_o * vb) / (m_o + dm_o)
+            y[3 * kb + q] = y[3 * ko + q]
+            y[3 * ko + q] = 0.0
+            y[iv + 3 * ko + q] = 0.0
+        # heat conserved: the merged element's temperature is the length-weighted mean
+        ta, tb = y[it + ka], y[it + kb]
+        y[it + ka] = (p.seg_len * ta + lam * tb) / (p.seg_len + lam)
+        y[it + kb] = 0.0
+        y[il + 3] = n - 1
+        return -1
+    return 0
+
+
+@njit(cache=True, error_model="numpy")
+def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
+    """Classical RK4 for ``n_steps`` steps of ``dt`` (s), in place on ``y``; after each step the
+    reel's end stops (:func:`tether_env.physics.deployer.clamp`) and :func:`remesh`.
 
     Parameters
     ----------
-    y : (7n - 1,) state, updated in place
+    y : (7 n_max + 3,) state, updated in place
     dt : step, s
     n_steps : number of steps
-    p, atm, tp : LumpedParams, AtmosphereParams, ThermalParams
-    work : Rk4Work from :func:`make_work`, overwritten
+    p, atm, tp, dp : LumpedParams, AtmosphereParams, ThermalParams, DeployerParams
+    cmd : (2,) reel command [mode, value], held over the steps
+    work : Rk4Work from :func:`make_work`, overwritten (``work.events`` accumulates the number of
+        splits and merges)
 
     Returns
     -------
@@ -340,6 +576,7 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, work):
         ``y`` is left at the last finite state (the start of that step)
     """
     ns = y.shape[0]
+    il = 7 * p.n_max - 1
     st = work.stages
     tension = work.tension
     fluxes = work.fluxes
@@ -353,19 +590,19 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, work):
     for _ in range(n_steps):
         for i in range(ns):
             y0[i] = y[i]
-        rhs_core(y0, p, atm, tp, k, tension, fluxes, ws)
+        rhs_core(y0, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
         for i in range(ns):
             acc[i] = k[i]
             yt[i] = y0[i] + h2 * k[i]
-        rhs_core(yt, p, atm, tp, k, tension, fluxes, ws)
+        rhs_core(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
         for i in range(ns):
             acc[i] += 2.0 * k[i]
             yt[i] = y0[i] + h2 * k[i]
-        rhs_core(yt, p, atm, tp, k, tension, fluxes, ws)
+        rhs_core(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
         for i in range(ns):
             acc[i] += 2.0 * k[i]
             yt[i] = y0[i] + dt * k[i]
-        rhs_core(yt, p, atm, tp, k, tension, fluxes, ws)
+        rhs_core(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
         total = 0.0
         for i in range(ns):
             v = y0[i] + h6 * (acc[i] + k[i])
@@ -376,6 +613,12 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, work):
             for i in range(ns):
                 y[i] = y0[i]
             return 1
+        y[il], y[il + 1] = dep.clamp(y[il], y[il + 1], dp)
+        ev = remesh(y, p)
+        if ev > 0:
+            work.events[0] += 1
+        elif ev < 0:
+            work.events[1] += 1
     return 0
 
 
@@ -395,31 +638,65 @@ def _density_numpy(r, atm):
     return atm.density_scale * np.exp(lr[i] + wgt * (lr[i + 1] - lr[i]))
 
 
-def rhs_numpy(y, p, atm, tp):
+def active_count(y, p) -> int:
+    """The active bead count N stored in the state."""
+    return int(y[7 * p.n_max + 2])
+
+
+def rest_lengths(y, p) -> np.ndarray:
+    """Rest lengths at T_ref of the N - 1 active segments, m: ``l_s``, and ``lam`` for the last."""
+    n = active_count(y, p)
+    rest = np.full(n - 1, p.seg_len)
+    rest[-1] = last_rest_length(float(y[7 * p.n_max - 1]), n, p)
+    return rest
+
+
+def bead_masses(y, p) -> np.ndarray:
+    """Masses of the N active beads, kg (the same values as the kernel's)."""
+    n = active_count(y, p)
+    length_d = float(y[7 * p.n_max - 1])
+    m = np.full(n, p.m_inner)
+    m[0] = p.m_probe_bead
+    m[-2:] = end_masses(length_d, last_rest_length(length_d, n, p), n, p)
+    return m
+
+
+def unpack(y, p):
+    """Views of the active part of the state: positions (N, 3), velocities (N, 3), temperatures (N - 1,)."""
+    nm = p.n_max
+    n = active_count(y, p)
+    return (y[:3 * n].reshape(n, 3), y[3 * nm:3 * nm + 3 * n].reshape(n, 3),
+            y[6 * nm:6 * nm + n - 1])
+
+
+def rhs_numpy(y, p, atm, tp, dp, cmd):
     """The right-hand side of :func:`rhs_kernel` in plain numpy, vectorised over the beads.
 
     The reference for equivalence tests and the benchmark. The thermal element fluxes are
     evaluated element by element with :func:`tether_env.physics.thermal.element_fluxes` (the
     thermal module offers no vectorised form), conduction with
-    :func:`~tether_env.physics.thermal.conduction`.
+    :func:`~tether_env.physics.thermal.conduction`, the reel with
+    :func:`~tether_env.physics.deployer.reel_derivatives`.
 
     Returns
     -------
-    (dydt (7n - 1,), tension (n - 1,) N, fluxes (n - 1, 6) W/m)
+    (dydt (7 n_max + 3,), tension (N - 1,) N, fluxes (N - 1, 6) W/m)
     """
-    n = p.n
-    pos = y[:3 * n].reshape(n, 3)
-    vel = y[3 * n:6 * n].reshape(n, 3)
-    temp = y[6 * n:]
+    nm = p.n_max
+    n = active_count(y, p)
+    pos, vel, temp = unpack(y, p)
+    length_d, v_reel = float(y[7 * nm - 1]), float(y[7 * nm])
+    rest0 = rest_lengths(y, p)
+    mass = bead_masses(y, p)
     rn = np.sqrt(np.einsum("ij,ij->i", pos, pos))
     acc = -p.mu * pos / (rn**3)[:, None]  # eq. (18)
 
     # springs, eqs. (19)-(21), tension-only
     seg = pos[1:] - pos[:-1]
     length = np.sqrt(np.einsum("ij,ij->i", seg, seg))
-    rest = p.rest_len * (1.0 + p.xi * (temp - p.t_ref)) if p.xi != 0.0 else p.rest_len
+    rest = rest0 * (1.0 + p.xi * (temp - p.t_ref)) if p.xi != 0.0 else rest0
     stretch = length - rest
-    ten = np.where(stretch > 0.0, p.ea / p.rest_len * stretch, 0.0)
+    ten = np.where(stretch > 0.0, p.ea / rest0 * stretch, 0.0)
     if p.damping_c != 0.0:
         rate = np.einsum("ij,ij->i", seg, vel[1:] - vel[:-1]) / length
         ten = np.where(stretch > 0.0, np.maximum(ten + p.damping_c * rate, 0.0), 0.0)
@@ -450,7 +727,14 @@ def rhs_numpy(y, p, atm, tp):
     cda[-1] += 0.5 * p.cda_orbiter
     force -= (cda * rho * speed)[:, None] * vrel
 
-    acc = acc + force / p.mass[:, None]
+    # the reel's mass transfer between bead N - 2 and the orbiter (module docstring)
+    mdot = 0.5 * p.rho_lin * v_reel
+    if v_reel > 0.0:
+        force[-2] += mdot * (vel[-1] - vel[-2])
+    elif v_reel < 0.0:
+        force[-1] += -mdot * (vel[-2] - vel[-1])
+
+    acc = acc + force / mass[:, None]
 
     # eq. (25)
     fluxes = np.zeros((n - 1, 6))
@@ -461,29 +745,51 @@ def rhs_numpy(y, p, atm, tp):
         for j in range(n - 1):  # scalar loop: element_fluxes works on one element
             th.element_fluxes(center[j], seg[j], vm[j], rho_c[j], temp[j], tp, fluxes[j])
         cond = np.zeros(n - 1)
-        th.conduction(temp, p.rest_len, tp, cond)
+        th.conduction(np.ascontiguousarray(temp), rest0, tp, cond)
         fluxes[:, th.COND] = cond
         dT = (fluxes[:, :5].sum(axis=1) - fluxes[:, th.RAD]) / p.heat_capacity_per_m
-    return np.concatenate([vel.ravel(), acc.ravel(), dT]), ten, fluxes
+        if v_reel > 0.0:
+            dT[-1] += v_reel * (p.t_reel - temp[-1]) / rest0[-1]
+    dydt = np.zeros_like(y)
+    dydt[:3 * n] = vel.ravel()
+    dydt[3 * nm:3 * nm + 3 * n] = acc.ravel()
+    dydt[6 * nm:6 * nm + n - 1] = dT
+    dydt[7 * nm - 1:7 * nm + 2] = dep.reel_derivatives(length_d, v_reel, float(cmd[1]), float(ten[-1]), dp,
+                                                       int(cmd[0]))
+    return dydt, ten, fluxes
 
 
 # ------------------------------------------------------------------------------------------------
 # the model
 # ------------------------------------------------------------------------------------------------
+def max_beads(n0: int, seg_len: float, length0: float, length_total: float,
+              split_fraction: float = SPLIT_FRACTION) -> int:
+    """The largest bead count the remeshing can reach: start with ``n0`` beads and the last segment
+    at ``l_s``, pay out to ``L_total``, and split whenever the last segment exceeds the band."""
+    n = n0
+    lam = seg_len + (length_total - length0)
+    while lam > split_fraction * seg_len:
+        n += 1
+        lam -= seg_len
+    return n
+
+
 class LumpedModel(TetherModel):
-    """The 3-D lumped-mass thermo-elastic tether (section III.B; ``model.kind = "lumped"``).
+    """The 3-D lumped-mass thermo-elastic tether (section III.B; ``model.kind = "lumped"``) with
+    the reel at the orbiter.
 
     Parameters
     ----------
-    scenario : Scenario. Uses ``model.n_masses`` (beads incl. probe and orbiter),
-        ``model.end_body_tether_drag``, the tether, end bodies, thermal and atmosphere sections,
-        ``approach`` (the centre of mass starts on the hyperbola, inbound) and
+    scenario : Scenario. Uses ``model.n_masses`` (beads incl. probe and orbiter at the start),
+        ``model.end_body_tether_drag``, the tether, end bodies, thermal, atmosphere and deployer
+        sections, ``approach`` (the centre of mass starts on the hyperbola, inbound) and
         ``tether.initial_stretch`` / ``out_of_plane_deg`` / ``damping_ratio``.
 
     Attributes
     ----------
-    p : LumpedParams, atm : AtmosphereParams, tp : ThermalParams (kernel parameters)
-    n : number of beads; n_state : length of the state vector
+    p : LumpedParams, atm : AtmosphereParams, tp : ThermalParams, dp : DeployerParams
+    n : bead count at the start; n_max : the largest bead count (the state's capacity);
+    n_state : length of the state vector; cmd : the reel command [mode, value] held by the reel
     """
 
     kind = "lumped"
@@ -494,16 +800,16 @@ class LumpedModel(TetherModel):
         tet, mod = scn.tether, scn.model
         n = int(mod.n_masses)
         self.n = n
-        self.n_state = n_state(n)
         L = tet.length_m
-        rest = np.full(n - 1, L / (n - 1))
+        ls = L / (n - 1)
         rho_lin = tet.linear_density_kg_m
-        seg_mass = rho_lin * rest
-        mass = np.zeros(n)
-        mass[:-1] += 0.5 * seg_mass
-        mass[1:] += 0.5 * seg_mass
-        mass[0] += scn.probe.mass_kg
-        mass[-1] += scn.orbiter.mass_kg
+        self.dp = dep.from_config(scn.deployer, tet)
+        n_max = max_beads(n, ls, L, self.dp.total_length_m)
+        self.n_max = n_max
+        self.n_state = n_state(n_max)
+        self._ix = state_index(n_max)
+        m_inner = 0.5 * (rho_lin * ls) + 0.5 * (rho_lin * ls)
+        m_probe_bead = scn.probe.mass_kg + 0.5 * (rho_lin * ls)
 
         ap = scn.approach
         self._r_cm0, self._v_cm0, self._nu0 = hyperbola_state(
@@ -518,12 +824,24 @@ class LumpedModel(TetherModel):
         base_dir = Path(scn.source).parent if scn.source and not scn.source.startswith("<") else None
         self.atm = atm_mod.from_config(scn.atmosphere, scn.planet, base_dir)
         thermal_on = bool(scn.thermal.enabled)
+        t_ref = float(self.tp.reference_temperature_K)
+        t_reel = scn.deployer.reel_temperature_K
         self.p = LumpedParams(
-            n=n,
+            n_max=n_max,
+            n0=n,
             mu=float(self.mu),
-            mass=mass,
-            inv_mass=1.0 / mass,
-            rest_len=rest,
+            seg_len=float(ls),
+            length0=float(L),
+            length_total=float(self.dp.total_length_m),
+            rho_lin=float(rho_lin),
+            m_probe=float(scn.probe.mass_kg),
+            m_orbiter=float(scn.orbiter.mass_kg),
+            m_inner=float(m_inner),
+            inv_m_inner=float(1.0 / m_inner),
+            m_probe_bead=float(m_probe_bead),
+            inv_m_probe_bead=float(1.0 / m_probe_bead),
+            split_len=float(SPLIT_FRACTION * ls),
+            merge_len=float(MERGE_FRACTION * ls),
             ea=float(tet.axial_stiffness_N),
             damping_c=float(2.0 * tet.damping_ratio * math.sqrt(tet.axial_stiffness_N * rho_lin)),
             cda_probe=float(scn.probe.drag_coefficient * scn.probe.area_m2),
@@ -533,19 +851,36 @@ class LumpedModel(TetherModel):
             end_tether_drag=bool(mod.end_body_tether_drag),
             thermal=thermal_on,
             xi=float(scn.thermal.expansion_coefficient_per_K) if thermal_on else 0.0,
-            t_ref=float(self.tp.reference_temperature_K),
+            t_ref=t_ref,
             heat_capacity_per_m=float(rho_lin * scn.thermal.specific_heat_J_kg_K),
+            t_reel=float(t_reel) if t_reel is not None else t_ref,
         )
         self.T0 = th.initial_temperature(scn, self.tp)
-        self._work = make_work(n)
-        #: reel command [mode, value]: this model has no reel yet (fixed deployed length)
-        self.cmd = np.zeros(2)
-        self._dt_cache: tuple[bytes, float] | None = None
+        self._work = make_work(n_max)
+        self._eval_buffers = (np.zeros(self.n_state), np.zeros(n_max - 1), np.zeros((n_max - 1, 6)))
+        self.cmd = np.zeros(2)  # [mode, command] held by the reel: passive = rate 0
+        self._dt_limits: tuple[float, float] | None = None
 
     # --- state -------------------------------------------------------------------------------
     def _slices(self, y):
-        n = self.n
-        return y[:3 * n].reshape(n, 3), y[3 * n:6 * n].reshape(n, 3), y[6 * n:]
+        """Active positions (N, 3), velocities (N, 3) and temperatures (N - 1,) (views)."""
+        return unpack(y, self.p)
+
+    def n_active(self, y: np.ndarray) -> int:
+        """The active bead count N of a state."""
+        return active_count(y, self.p)
+
+    def masses(self, y: np.ndarray) -> np.ndarray:
+        """Masses of the active beads, kg (the orbiter's includes the stowed tether)."""
+        return bead_masses(y, self.p)
+
+    def rest_lengths(self, y: np.ndarray) -> np.ndarray:
+        """Rest lengths at T_ref of the active segments, m."""
+        return rest_lengths(y, self.p)
+
+    def total_mass(self, y: np.ndarray) -> float:
+        """Orbiter + stowed tether + deployed tether + probe, kg: the sum of the bead masses."""
+        return float(self.masses(y).sum())
 
     def initial_state(self) -> np.ndarray:
         """The state at t = 0 (physics.md, "Initial state").
@@ -563,11 +898,18 @@ class LumpedModel(TetherModel):
         distance of bead k from the centre of mass along e, g_k the point-mass gravity at bead k,
         a_cm the mass-weighted mean gravity; ``1 - (N.e)^2`` is the chord component of the
         centripetal acceleration, 1 in plane), iterated with the bead positions to a fixed point.
+
+        The reel starts at rest with ``L_d`` = the tether length (``n`` beads active, all segments
+        at ``l_s``) and ``W_reel = 0``; the rest of ``deployer.total_length_km`` is stowed.
         """
         scn = self.scenario
         tet = scn.tether
         p = self.p
         n = self.n
+        ix = self._ix
+        y = np.zeros(self.n_state)
+        y[ix["L_d"]] = p.length0
+        y[ix["N"]] = n
         r_cm, v_cm, nu = self._r_cm0, self._v_cm0, self._nu0
         N = self.plane_N
         h = np.cross(r_cm, v_cm)
@@ -580,9 +922,10 @@ class LumpedModel(TetherModel):
         w2 = float(np.dot(wvec, wvec))
         chord = 1.0 - float(np.dot(N, e)) ** 2
 
+        rest_len = self.rest_lengths(y)
         T0 = np.full(n - 1, self.T0)
-        rest = p.rest_len * (1.0 + p.xi * (T0 - p.t_ref))  # rest lengths at the initial temperature
-        m = p.mass
+        rest = rest_len * (1.0 + p.xi * (T0 - p.t_ref))  # rest lengths at the initial temperature
+        m = self.masses(y)
         M = m.sum()
 
         def place(seg_len):
@@ -593,9 +936,9 @@ class LumpedModel(TetherModel):
         s = place(seg_len)
         if tet.initial_stretch == "equilibrium":
             for _ in range(200):
-                ten = self.equilibrium_tension(s, e, w2 * chord)
-                new = rest + np.maximum(ten, 0.0) * p.rest_len / p.ea
-                done = np.max(np.abs(new - seg_len)) <= 1e-13 * p.rest_len.max()
+                ten = self.equilibrium_tension(s, e, w2 * chord, m)
+                new = rest + np.maximum(ten, 0.0) * rest_len / p.ea
+                done = np.max(np.abs(new - seg_len)) <= 1e-13 * rest_len.max()
                 seg_len = new
                 s = place(seg_len)
                 if done:
@@ -604,17 +947,22 @@ class LumpedModel(TetherModel):
                 raise RuntimeError("lumped initial_state: equilibrium stretch did not converge")
         pos = r_cm[None, :] + s[:, None] * e[None, :]
         vel = v_cm[None, :] + np.cross(wvec[None, :], s[:, None] * e[None, :])
-        return np.concatenate([pos.ravel(), vel.ravel(), T0])
+        y[:3 * n] = pos.ravel()
+        y[ix["v"]:ix["v"] + 3 * n] = vel.ravel()
+        y[ix["T"]:ix["T"] + n - 1] = T0
+        return y
 
-    def equilibrium_tension(self, s, e, w2c):
+    def equilibrium_tension(self, s, e, w2c, m=None):
         """Quasi-static segment tensions of a straight tether in rigid spin, N.
 
         ``T_j = sum_{k <= j} m_k [-w2c s_k - (g_k - a_cm).e]`` for beads at ``r_cm + s_k e``
         (``r_cm`` the initial centre of mass), ``w2c`` the squared spin rate times the chord
-        component of the centripetal acceleration. Positive on the probe side of the centre of
-        mass and zero in sum over all beads (``sum m_k s_k = 0``).
+        component of the centripetal acceleration, ``m`` the bead masses (default: those at the
+        start). Positive on the probe side of the centre of mass and zero in sum over all beads
+        (``sum m_k s_k = 0``).
         """
-        m = self.p.mass
+        if m is None:
+            m = self.masses(self._shape(self.p.n0, self.p.length0))
         pos = self._r_cm0[None, :] + s[:, None] * e[None, :]
         rn = np.linalg.norm(pos, axis=1)
         g = -self.mu * pos / (rn**3)[:, None]
@@ -628,23 +976,24 @@ class LumpedModel(TetherModel):
         Positions: the segment rest length; velocities: that length times the initial spin rate
         (the speed of one bead relative to its neighbour); temperatures: T_ref. (The positions'
         own magnitude, ~ the orbit radius, would make ``atol`` dominate ``rtol`` and leave the
-        segment stretch, ~ T/k, under-resolved.)
+        segment stretch, ~ T/k, under-resolved.) Reel: ``l_s``, 1 m/s, 1 MJ; the bead count 1.
         """
-        n = self.n
+        nm = self.n_max
         tet = self.scenario.tether
         h = np.cross(self._r_cm0, self._v_cm0)
         w0 = abs(float(np.linalg.norm(h) / np.dot(self._r_cm0, self._r_cm0)) + tet.alphadot0_rad_s)
-        ls = float(self.p.rest_len.mean())
+        ls = self.p.seg_len
         return np.concatenate([
-            np.full(3 * n, ls),
-            np.full(3 * n, ls * max(w0, 1e-3)),
-            np.full(n - 1, float(max(self.p.t_ref, 1.0))),
+            np.full(3 * nm, ls),
+            np.full(3 * nm, ls * max(w0, 1e-3)),
+            np.full(nm - 1, float(max(self.p.t_ref, 1.0))),
+            [ls, 1.0, 1e6, 1.0],
         ])
 
     # --- time stepping -------------------------------------------------------------------------
     @property
     def dt_stability_s(self) -> float:
-        """RK4 stability limit of the linearized axial chain, s.
+        """RK4 stability limit of the linearized axial chain in its stiffest reachable shape, s.
 
         Undamped (the default): ``2 sqrt(2) / omega_max`` with ``omega_max^2`` the largest
         eigenvalue of ``M^-1/2 K M^-1/2``, K the free-free tridiagonal stiffness of the springs
@@ -655,14 +1004,52 @@ class LumpedModel(TetherModel):
         that keeps every ``lambda dt`` inside RK4's stability region ``|R(z)| <= 1``: damping
         ratios above about 0.6 make the highest mode overdamped and lower the limit (by ~3.7x at
         ratio 1).
-        """
-        key = self.p.rest_len.tobytes()
-        if self._dt_cache is None or self._dt_cache[0] != key:
-            self._dt_cache = (key, self._stability_limit())
-        return self._dt_cache[1]
 
-    def _stability_limit(self) -> float:
-        n = self.n
+        The reel: if the deployer can move at all (``L_min < L`` or ``L_total > L``), the
+        orbiter-side segment can become as short as the band allows (``0.5 l_s``, or ``L_min`` for a
+        single remaining segment), a stiff spring on a light bead; the limit is the smallest over
+        those shapes, at the start, the smallest and the largest bead count (about 7 % below the
+        uniform chain's for the paper's 30 masses).
+        """
+        return self._limits()[1]
+
+    @property
+    def dt_stability_initial_s(self) -> float:
+        """RK4 stability limit of the chain as built (uniform segments, ``n`` beads), s."""
+        return self._limits()[0]
+
+    def _limits(self) -> tuple[float, float]:
+        if self._dt_limits is None:
+            lims = [self._stability_limit(rest, mass) for rest, mass in self._worst_shapes()]
+            self._dt_limits = (lims[0], min(lims))
+        return self._dt_limits
+
+    def _shape(self, n, length_deployed):
+        """A state holding only a bead count and a deployed length (enough for the masses and
+        rest lengths)."""
+        y = np.zeros(self.n_state)
+        y[self._ix["N"]] = n
+        y[self._ix["L_d"]] = length_deployed
+        return y
+
+    def _worst_shapes(self):
+        """(rest lengths, bead masses) of the chains whose stability limits bound the run's."""
+        p, dp = self.p, self.dp
+        ls = p.seg_len
+        shortest = MERGE_FRACTION * ls
+        shapes = [self._shape(p.n0, p.length0)]
+        if dp.min_length_m < p.length0 or dp.total_length_m > p.length0:
+            # the last segment as short as the band allows, at the fewest beads (with an inner
+            # segment) the reel's range reaches, at the start and at the most
+            n_min = max(3, int((dp.min_length_m - shortest) // ls) + 2)
+            for n in sorted({min(n_min, p.n0), p.n0, p.n_max}):
+                shapes.append(self._shape(n, (n - 2) * ls + shortest))
+            if dp.min_length_m < SPLIT_FRACTION * ls:  # down to a single segment of length L_min
+                shapes.append(self._shape(2, dp.min_length_m))
+        return [(self.rest_lengths(y), self.masses(y)) for y in shapes]
+
+    def _stability_limit(self, rest, mass) -> float:
+        n = mass.shape[0]
         idx = np.arange(n - 1)
 
         def chain(weights):
@@ -673,8 +1060,8 @@ class LumpedModel(TetherModel):
             A[idx + 1, idx] -= weights
             return A
 
-        K = chain(self.p.ea / self.p.rest_len)
-        s = 1.0 / np.sqrt(self.p.mass)
+        K = chain(self.p.ea / rest)
+        s = 1.0 / np.sqrt(mass)
         w2 = np.linalg.eigvalsh(s[:, None] * K * s[None, :])
         undamped = RK4_IMAG_LIMIT / math.sqrt(float(w2.max()))
         if self.p.damping_c == 0.0:
@@ -682,8 +1069,8 @@ class LumpedModel(TetherModel):
         C = chain(np.full(n - 1, self.p.damping_c))
         A = np.zeros((2 * n, 2 * n))
         A[:n, n:] = np.eye(n)
-        A[n:, :n] = -K / self.p.mass[:, None]
-        A[n:, n:] = -C / self.p.mass[:, None]
+        A[n:, :n] = -K / mass[:, None]
+        A[n:, n:] = -C / mass[:, None]
         lam = np.linalg.eigvals(A)
         lam = lam[np.abs(lam) > 1e-9 * np.abs(lam).max()]  # drop the rigid-body (zero) modes
 
@@ -701,122 +1088,186 @@ class LumpedModel(TetherModel):
         return min(lo, undamped)
 
     def default_dt(self) -> float:
-        """``integrator.step_fraction`` x the stability limit, capped by ``integrator.max_dt_s``
-        (an accuracy cap through the drag pulse; it binds only for very coarse chains)."""
-        cap = getattr(self.scenario.integrator, "max_dt_s", None)
-        dt = super().default_dt()
+        """``integrator.step_fraction`` x the stability limit of the chain as built
+        (:attr:`dt_stability_initial_s`), never above the worst-case limit :attr:`dt_stability_s`
+        of the shapes the reel can reach, and capped by ``integrator.max_dt_s`` (an accuracy cap
+        through the drag pulse; it binds only for very coarse chains).
+
+        The fraction applies to the chain as built, not to the worst case, so that a passive run's
+        step (and its result, bit for bit) does not depend on the deployer's range; the worst case
+        still bounds it, so every reachable shape stays stable."""
+        ig = self.scenario.integrator
+        dt = min(ig.step_fraction * self.dt_stability_initial_s, self.dt_stability_s)
+        cap = getattr(ig, "max_dt_s", None)
         return min(dt, cap) if cap else dt
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """dy/dt (allocates; for scipy's solve_ivp). The system is autonomous: ``t`` is unused."""
-        out = np.empty(self.n_state)
-        rhs_kernel(np.ascontiguousarray(y, dtype=np.float64), self.p, self.atm, self.tp, out,
-                   np.empty(self.n - 1), np.empty((self.n - 1, 6)))
+        out = np.zeros(self.n_state)
+        nm = self.n_max
+        rhs_kernel(np.ascontiguousarray(y, dtype=np.float64), self.p, self.atm, self.tp, self.dp, self.cmd,
+                   out, np.empty(nm - 1), np.empty((nm - 1, 6)))
         return out
 
     def advance(self, y: np.ndarray, t: float, dt: float, n_steps: int) -> bool:
-        """``n_steps`` RK4 steps of ``dt`` (s) in place on ``y`` (C-contiguous float64).
+        """``n_steps`` RK4 steps of ``dt`` (s) in place on ``y`` (C-contiguous float64), holding the
+        reel command :attr:`cmd`; the reel's end stops and the remeshing after each step.
 
         Returns False if a step went non-finite; ``y`` is then the last finite state.
         Raises ValueError for a step above the stability limit.
         """
         self.check_dt(dt)
-        return advance_kernel(y, float(dt), int(n_steps), self.p, self.atm, self.tp, self._work) == 0
+        return advance_kernel(y, float(dt), int(n_steps), self.p, self.atm, self.tp, self.dp, self.cmd,
+                              self._work) == 0
+
+    def post_step(self, y: np.ndarray) -> None:
+        """Remesh after a step taken outside :meth:`advance` (scipy's DOP853 owns its own steps)."""
+        while remesh(y, self.p) != 0:
+            pass
+
+    def bead_positions(self, y: np.ndarray) -> np.ndarray:
+        """Inertial positions of the active beads, probe first, (N, 3), m."""
+        return unpack(y, self.p)[0].copy()
+
+    def flow_angles(self, y: np.ndarray) -> np.ndarray:
+        """Angle of attack of each active segment: between the segment and its mean velocity relative
+        to the atmosphere, rad in [0, pi/2] (padded with NaN to n_max - 1), the paper's Fig. 9c."""
+        pos, vel, _ = unpack(y, self.p)
+        w = self.atm.omega_rad_s
+        vrel = vel - w * np.column_stack([-pos[:, 1], pos[:, 0], np.zeros(len(pos))])
+        seg = np.diff(pos, axis=0)
+        vm = 0.5 * (vrel[1:] + vrel[:-1])
+        cross = np.linalg.norm(np.cross(seg, vm), axis=1)
+        dot = np.abs(np.einsum("ij,ij->i", seg, vm))
+        return self._pad(np.arctan2(cross, dot), self.n_max - 1)
+
+    @property
+    def remesh_events(self) -> tuple[int, int]:
+        """(splits, merges) done by :meth:`advance` since the model was built."""
+        return int(self._work.events[0]), int(self._work.events[1])
 
     # --- deployer ----------------------------------------------------------------------------
-    def set_command(self, mode: str, value: float) -> None:
-        """The lumped model has no reel yet: its deployed length is fixed, so only a zero reel
-        speed (``"rate"``, 0 m/s) is accepted; any other command raises."""
-        if mode == "rate" and value == 0.0:
-            return
-        raise NotImplementedError(
-            f"deployer command {mode}={value!r}: the lumped model has no reel yet (fixed deployed "
-            f"length {float(self.p.rest_len.sum()):.6g} m); use model.kind=dumbbell or rigid")
-
     def deployer_state(self, y: np.ndarray) -> tuple[float, float, float]:
-        """(deployed rest length m, reel speed m/s, reel work J): the fixed tether, no reel."""
-        return float(self.p.rest_len.sum()), 0.0, 0.0
+        """(deployed rest length m, reel speed m/s, reel work J)."""
+        ix = self._ix
+        return float(y[ix["L_d"]]), float(y[ix["v_reel"]]), float(y[ix["W_reel"]])
 
     # --- outputs -----------------------------------------------------------------------------
     def _evaluate(self, y):
-        n = self.n
-        dydt = np.empty(self.n_state)
-        ten = np.empty(n - 1)
-        flux = np.empty((n - 1, 6))
-        rhs_kernel(np.ascontiguousarray(y, dtype=np.float64), self.p, self.atm, self.tp, dydt, ten, flux)
-        return dydt, ten, flux
+        """(dydt, tensions of the active segments, their fluxes): views into buffers that the next
+        call overwrites."""
+        n = self.n_active(y)
+        dydt, ten, flux = self._eval_buffers
+        rhs_kernel(np.ascontiguousarray(y, dtype=np.float64), self.p, self.atm, self.tp, self.dp, self.cmd,
+                   dydt, ten, flux)
+        return dydt, ten[:n - 1], flux[:n - 1]
 
     def segment_tensions(self, y: np.ndarray) -> np.ndarray:
-        """Tension of each segment, probe end first, N, shape (n - 1,)."""
-        return self._evaluate(y)[1]
+        """Tension of each active segment, probe end first, N, shape (N - 1,)."""
+        return self._evaluate(y)[1].copy()
 
     def cm_state(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         pos, vel, _ = self._slices(y)
-        m = self.p.mass
+        m = self.masses(y)
         M = m.sum()
         return m @ pos / M, m @ vel / M
+
+    def momentum(self, y: np.ndarray) -> np.ndarray:
+        """Total linear momentum ``sum m_j v_j``, kg m/s (the stowed tether moves with the orbiter)."""
+        _, vel, _ = self._slices(y)
+        return self.masses(y) @ vel
+
+    def kinetic_energy(self, y: np.ndarray) -> float:
+        """``sum m_j |v_j|^2 / 2``, J (the stowed tether included)."""
+        _, vel, _ = self._slices(y)
+        return 0.5 * float(np.dot(self.masses(y), np.einsum("ij,ij->i", vel, vel)))
+
+    def elastic_energy(self, y: np.ndarray) -> float:
+        """``sum EA / (2 L_j) stretch_j^2`` over the taut segments, J."""
+        p = self.p
+        pos, _, temp = self._slices(y)
+        rest0 = self.rest_lengths(y)
+        rest = rest0 * (1.0 + p.xi * (temp - p.t_ref))
+        stretch = np.maximum(np.linalg.norm(np.diff(pos, axis=0), axis=1) - rest, 0.0)
+        return 0.5 * float(np.sum(p.ea / rest0 * stretch**2))
 
     def energy(self, y: np.ndarray) -> float:
         """Kinetic + gravitational (``-mu m_j / |r_j|``) + elastic (``1/2 EA/L_j stretch^2`` of the
         taut segments), J."""
         p = self.p
         pos, vel, temp = self._slices(y)
-        kin = 0.5 * float(np.dot(p.mass, np.einsum("ij,ij->i", vel, vel)))
-        pot = -p.mu * float(np.sum(p.mass / np.linalg.norm(pos, axis=1)))
-        rest = p.rest_len * (1.0 + p.xi * (temp - p.t_ref))
-        stretch = np.maximum(np.linalg.norm(np.diff(pos, axis=0), axis=1) - rest, 0.0)
-        ela = 0.5 * float(np.sum(p.ea / p.rest_len * stretch**2))
-        return kin + pot + ela
+        m = self.masses(y)
+        kin = 0.5 * float(np.dot(m, np.einsum("ij,ij->i", vel, vel)))
+        pot = -p.mu * float(np.sum(m / np.linalg.norm(pos, axis=1)))
+        return kin + pot + self.elastic_energy(y)
 
     def angular_momentum(self, y: np.ndarray) -> np.ndarray:
         pos, vel, _ = self._slices(y)
-        return (self.p.mass[:, None] * np.cross(pos, vel)).sum(axis=0)
+        return (self.masses(y)[:, None] * np.cross(pos, vel)).sum(axis=0)
+
+    def _pad(self, a: np.ndarray, size: int) -> np.ndarray:
+        out = np.full(size, np.nan)
+        out[:a.shape[0]] = a
+        return out
 
     def diagnostics(self, t: float, y: np.ndarray) -> dict:
-        """:data:`~tether_env.physics.model.COMMON_DIAGNOSTICS` plus profiles.
+        """:data:`~tether_env.physics.model.COMMON_DIAGNOSTICS`, the reel, and profiles.
 
         ``alpha_rad`` is the probe-to-orbiter chord's in-plane angle from the local vertical of the
-        centre of mass (eq. 7 convention), wrapped to [0, 2 pi). Profiles: ``tension_profile_N``
-        (n - 1, probe end first), ``temperature_profile_K`` (n - 1, also when thermal is off),
-        ``flux_probe_W_m`` (6, the probe-end element's fluxes in
-        :data:`~tether_env.physics.thermal.FLUX_NAMES` order; zeros when thermal is off),
-        ``lateral_displacement_m`` (n, each bead's signed in-plane distance from the chord, positive
-        toward ``N x chord``: the paper's Fig. 11) and ``out_of_plane_m`` (n, each bead's signed
-        distance from the initial orbit plane, along its normal N).
+        centre of mass (eq. 7 convention), wrapped to [0, 2 pi). Reel: ``deployed_length_m``,
+        ``reel_speed_m_s``, ``reel_work_J``, ``tension_reel_N`` (the orbiter-side segment's
+        tension) and ``n_beads`` (the active bead count N).
+
+        Profiles, probe end first, always of the state's capacity so that rows of a run stack:
+        ``tension_profile_N`` and ``temperature_profile_K`` (n_max - 1: the N - 1 active elements,
+        then NaN; the temperatures also when thermal is off), ``lateral_displacement_m`` (n_max:
+        each active bead's signed in-plane distance from the chord, positive toward ``N x chord``,
+        the paper's Fig. 11, then NaN) and ``out_of_plane_m`` (n_max: each active bead's signed
+        distance from the initial orbit plane, along its normal N, then NaN). Without a deployer
+        range (n_max = n) nothing is padded. ``flux_probe_W_m`` (6): the probe-end element's fluxes in
+        :data:`~tether_env.physics.thermal.FLUX_NAMES` order (zeros when thermal is off).
         """
         _, ten, flux = self._evaluate(y)
         pos, _, temp = self._slices(y)
+        nm = self.n_max
         R = self.scenario.planet.radius_m
-        r_cm, _ = self.cm_state(y)
+        m = self.masses(y)
+        r_cm = m @ pos / m.sum()
         P, Q, N = self.plane_P, self.plane_Q, self.plane_N
         chord = pos[-1] - pos[0]
-        length = float(np.linalg.norm(chord))
+        length = math.sqrt(float(chord @ chord))
         phi = math.atan2(float(chord @ Q), float(chord @ P))
         theta = math.atan2(float(r_cm @ Q), float(r_cm @ P))
         alpha = (phi - theta) % (2.0 * math.pi)
-        c_hat = chord / length
-        lat_dir = np.cross(N, c_hat)
-        nrm = float(np.linalg.norm(lat_dir))
+        cx, cy, cz = chord / length
+        nx, ny, nz = N
+        lat_dir = np.array([ny * cz - nz * cy, nz * cx - nx * cz, nx * cy - ny * cx])  # N x chord
+        nrm = math.sqrt(float(lat_dir @ lat_dir))
         lat_dir = lat_dir / nrm if nrm > 0.0 else lat_dir
-        rel = pos - pos[0]
-        perp = rel - np.outer(rel @ c_hat, c_hat)
+        # the component normal to the chord (lat_dir is normal to it)
+        lateral = (pos - pos[0]) @ lat_dir
+        r_probe = math.sqrt(float(pos[0] @ pos[0]))
+        r_orbiter = math.sqrt(float(pos[-1] @ pos[-1]))
         thermal_on = self.p.thermal
+        length_d, v_reel, w_reel = self.deployer_state(y)
         return {
             "tension_orbiter_N": float(ten[-1]),
             "tension_probe_N": float(ten[0]),
             "tension_max_N": float(ten.max()),
             "temperature_max_K": float(temp.max()) if thermal_on else math.nan,
             "temperature_mean_K": float(temp.mean()) if thermal_on else math.nan,
-            "probe_altitude_m": float(np.linalg.norm(pos[0])) - R,
-            "orbiter_altitude_m": float(np.linalg.norm(pos[-1])) - R,
+            "probe_altitude_m": r_probe - R,
+            "orbiter_altitude_m": r_orbiter - R,
             "alpha_rad": float(alpha),
             "length_m": length,
-            "tension_profile_N": ten.copy(),
-            "temperature_profile_K": temp.copy(),
+            "tension_profile_N": self._pad(ten, nm - 1),
+            "temperature_profile_K": self._pad(temp, nm - 1),
             "flux_probe_W_m": flux[0].copy(),
-            "lateral_displacement_m": perp @ lat_dir,
-            "out_of_plane_m": pos @ N,
-            "deployed_length_m": float(self.p.rest_len.sum()),
-            "reel_speed_m_s": 0.0,
-            "reel_work_J": 0.0,
+            "lateral_displacement_m": self._pad(lateral, nm),
+            "out_of_plane_m": self._pad(pos @ N, nm),
+            "deployed_length_m": length_d,
+            "reel_speed_m_s": v_reel,
+            "reel_work_J": w_reel,
+            "tension_reel_N": float(ten[-1]),
+            "n_beads": float(self.n_active(y)),
         }

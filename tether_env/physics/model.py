@@ -83,6 +83,10 @@ class TetherModel(abc.ABC):
         """(deployed rest length m, reel speed m/s, work done by the reel J)."""
         raise NotImplementedError(f"the {self.kind} model has no deployer yet")
 
+    def post_step(self, y: np.ndarray) -> None:  # noqa: B027 - optional hook
+        """Called after each output interval of an integrator that owns its steps (DOP853): models
+        that remesh (the lumped tether's reel) do it here. In place; no-op by default."""
+
     @abc.abstractmethod
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """dy/dt (allocates; for scipy's solve_ivp reference integrator)."""

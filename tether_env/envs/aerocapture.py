@@ -1,0 +1,317 @@
+"""``TetherAerocapture-v0`` and ``TetherAerocaptureDumbbell-v0``: the single environment."""
+
+from __future__ import annotations
+
+import copy
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from tether_env.envs import core
+from tether_env.envs.core import OBS_BOUND, Batch, build_config
+from tether_env.simulate import make_model
+
+#: fixed evaluation seeds: report results on these. Training must use seeds below
+#: :data:`EVAL_SEED_BASE` (e.g. SB3's ``make_vec_env(seed=s)`` with ``s + n_envs < EVAL_SEED_BASE``).
+EVAL_SEED_BASE = 1_000_000_000
+EVAL_SEEDS = tuple(range(EVAL_SEED_BASE, EVAL_SEED_BASE + 100))
+
+
+def is_eval_seed(seed) -> bool:
+    """Whether ``seed`` is reserved for evaluation (never train on it)."""
+    return seed is not None and int(seed) >= EVAL_SEED_BASE
+
+
+def check_action(action, n: int) -> np.ndarray:
+    """The actions as a float64 array of shape (n,); ValueError if the shape is wrong or any entry
+    is NaN or infinite (finite values outside [-1, 1] are clipped by the environment)."""
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"action: {action!r} is not an array of numbers") from None
+    if a.size != n:
+        raise ValueError(f"action: expected {n} value{'s' if n > 1 else ''} (shape {(n, 1) if n > 1 else (1,)}), "
+                         f"got shape {a.shape}")
+    a = a.reshape(n)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action: {action!r} contains NaN or an infinite value; actions are in [-1, 1]")
+    return a
+
+
+_ACTIVE = np.ones(1, dtype=bool)
+
+
+class TetherAerocaptureEnv(gym.Env):
+    r"""Controlled tethered aerocapture at Mars: reel the tether so that the pass captures.
+
+    ## Description
+    A spinning tether joins an orbiter (1000 kg) and a probe (1000 kg) on a hyperbolic approach
+    to Mars. Near periapsis the probe swings down into the atmosphere and its drag brakes the
+    system; the tether carries the braking to the orbiter ("Heating and Modeling Effects in Tethered
+    Aerocapture Missions"; conventions in ``shared/design/physics.md``). A reel (deployer) on the
+    orbiter pays the tether out or reels it in, which moves the probe's dip in depth and phase. The
+    agent commands the reel once per control step and must end the pass in a bound orbit without
+    snapping, melting or slackening the tether. ``TetherAerocapture-v0`` flies the 3-D thermo-
+    elastic lumped-mass tether (``model.kind = lumped``), ``TetherAerocaptureDumbbell-v0`` the fast
+    2-D dumbbell; both step the same physics kernels as :func:`tether_env.simulate`.
+
+    ## Action Space
+    ``Box(-1, 1, (1,), float32)``, scaled linearly to the deployer's command range
+    (:func:`tether_env.physics.deployer.command_limits`):
+
+    | action_mode | command | -1 | 0 | +1 |
+    |---|---|---|---|---|
+    | ``"rate"`` (default) | reel speed, m/s, + pays out | ``-deployer.max_speed_m_s`` | 0 (hold) | ``+max_speed_m_s`` |
+    | ``"tension"`` | tension at the orbiter, N | 0 | strength / 2 | the breaking strength |
+
+    The reel servo follows the command within its speed, acceleration and end-stop limits.
+    Finite actions outside [-1, 1] are clipped (``info["action_clipped"]``); NaN or infinite
+    actions raise ``ValueError``.
+
+    ## Observation Space
+    ``Box(-10, 10, (10,), float32)`` (``observation="measured"``, the default): what the spacecraft
+    can measure, each entry ``(value - offset) / scale``, clipped to [-10, 10]:
+
+    | i | entry | quantity | unit | offset | scale |
+    |---|---|---|---|---|---|
+    | 0 | time | time since the start | s | 0 | 1000 s |
+    | 1 | cm_altitude | centre-of-mass altitude (orbiter navigation) | m | 0 | 100 km |
+    | 2 | radial_velocity | centre-of-mass radial velocity, + outbound | m/s | 0 | 1 km/s |
+    | 3 | eccentricity | osculating eccentricity of the centre of mass (eq. 24) | - | 1 | 1 |
+    | 4 | specific_energy | v^2/2 - mu/r of the centre of mass | J/kg | 0 | 1e6 J/kg |
+    | 5 | deployed_length | deployed tether (reel encoder) | m | 0 | tether.length |
+    | 6 | reel_speed | reel speed, + paying out (reel encoder) | m/s | 0 | deployer.max_speed |
+    | 7 | tension_reel | tension at the deployer (load cell) | N | 0 | breaking strength |
+    | 8 | temperature_max | hottest tether temperature (T_ref without the thermal model) | K | 0 | working limit |
+    | 9 | probe_altitude | probe altitude (probe navigation) | m | 0 | 100 km |
+
+    These mirror :data:`tether_env.policies.MEASUREMENTS` (the CM radius is the altitude plus the
+    planet's radius, so it is not repeated). ``observation="full"`` appends privileged simulator
+    state, ``Box(-10, 10, (28,), float32)``:
+
+    | i | entry | quantity | unit | offset | scale |
+    |---|---|---|---|---|---|
+    | 10, 11 | cos_alpha, sin_alpha | libration angle of the chord from the local vertical (eq. 7) | - | 0 | 1 |
+    | 12 | chord_length | probe-to-orbiter distance | m | 0 | tether.length |
+    | 13 | tension_probe | tension at the probe end | N | 0 | breaking strength |
+    | 14 | tension_orbiter | tension at the orbiter end | N | 0 | breaking strength |
+    | 15 | tension_max | largest tension along the tether | N | 0 | breaking strength |
+    | 16 | tension_min | smallest tension along the tether | N | 0 | breaking strength |
+    | 17 | temperature_mean | mean tether temperature (T_ref when off) | K | 0 | working temperature limit |
+    | 18 | orbiter_altitude | orbiter altitude | m | 0 | 100 km |
+    | 19-27 | dispersion:<key> | z-score of each drawn dispersion (0 when not drawn), keys below | - | nominal | sigma |
+
+    The raw simulator state is in :meth:`get_state`.
+
+    ## Rewards
+    ``reward = capture + failure + shaping + tension + temperature + slack``, each term in
+    ``info["reward_<term>"]`` (they sum exactly, in this order); weights ``w`` from
+    ``reward_weights`` (defaults in brackets), ``dt`` the control step:
+
+    - ``capture`` [10]: +w once, at the end, if the pass captured into a bound orbit: eccentricity
+      below 1 and apoapsis inside the planet's sphere of influence, or inside
+      ``[1 - mission.apoapsis_tolerance, 1 + tolerance] x mission.target_apoapsis_km`` when set.
+    - ``failure`` [10]: -w once, at the end, on ``tether_snapped``, ``tether_melted``, ``impact`` or
+      ``numerical_failure`` (an escape only misses the capture bonus).
+    - ``shaping`` [1]: potential-based, ``gamma Phi(s') - Phi(s)`` with ``Phi(s') = 0`` at termination
+      (``gamma = shaping_gamma``, default 1), so over an episode it sums to ``-Phi(s_0)``, the same
+      for every policy, and the optimum is unchanged (Ng et al. 1999). ``Phi = -w max(E - E_goal, 0)
+      / (E_0 - E_goal)`` on the centre of mass's specific orbital energy E: -w at the start, 0 once
+      the orbit is bound (E_goal: periapsis of the approach, apoapsis at the sphere of influence);
+      with a target apoapsis, ``Phi = -w |E - E_target| / (E_0 - E_target)``.
+    - ``tension`` [1 per s]: ``-w dt max(T_max - T_work, 0) / (T_break - T_work)``, T_work =
+      ``mission.tension_limit_fraction`` x the breaking strength.
+    - ``temperature`` [1 per s]: ``-w dt max(theta_max - theta_work, 0) / (theta_melt - theta_work)``,
+      theta_work = ``mission.temperature_limit_K`` (default 80 % of melting).
+    - ``slack`` [0.1 per s]: ``-w dt`` while the smallest tension is at or below
+      ``mission.slack_tension_N``.
+
+    Constraint costs (the Safety-Gymnasium convention, inside the standard 5-tuple):
+    ``info["cost_tension"]``, ``info["cost_temperature"]``, ``info["cost_slack"]`` are ``dt`` while
+    the tension is above its working limit, the temperature above its working limit, the tether
+    slack, else 0 (seconds in violation); ``info["cost"]`` is their sum.
+
+    ## Starting State
+    The centre of mass on the scenario's approach hyperbola at ``approach.initial_radius_km``
+    inbound, the tether straight at ``tether.alpha0_deg`` spinning at ``alphadot0``, pre-stretched
+    (``tether.initial_stretch``), at its radiative-equilibrium temperature, the reel holding. With
+    ``dispersions="nominal"`` the scenario is perturbed at every reset by draws from
+    ``self.np_random`` (:mod:`tether_env.dispersions`; the drawn values, file units, are in
+    ``info["dispersion"]`` at reset):
+
+    | key | distribution |
+    |---|---|
+    | atmosphere.density_scale | lognormal, sigma of ln 0.15 (dominates the outcome) |
+    | approach.initial_radius_km | normal, sigma 0.2 km |
+    | tether.alpha0_deg | normal, sigma 1 deg |
+    | tether.alphadot0_rad_s | normal, sigma 1 % |
+    | probe.drag_coefficient, orbiter.drag_coefficient, tether.drag_coefficient | normal, sigma 5 % each |
+    | thermal.emissivity | uniform, +-0.05 |
+    | thermal.expansion_coefficient_per_K | normal, sigma 1e-6 / K |
+
+    ``dispersions="none"`` flies the scenario as written. Evaluate on :data:`EVAL_SEEDS` (seeds from
+    1e9 up); train on seeds below :data:`EVAL_SEED_BASE`.
+
+    ## Episode End
+    The physics advances ``n_substeps = ceil(ctrl_dt_s / sim_dt_max)`` RK4 steps of
+    ``ctrl_dt_s / n_substeps`` per action (``sim_dt_max``: ``integrator.dt_s`` or the model's stable
+    step). After each control step, in this order of precedence, the episode **terminates** with
+    ``info["outcome"]``:
+
+    1. ``numerical_failure``: the state went NaN or infinite (never an exception; the observation
+       keeps the last finite values);
+    2. ``impact``: the probe or the orbiter at or below the surface;
+    3. ``tether_snapped``: the largest tension above the breaking strength;
+    4. ``tether_melted``: the hottest temperature above ``tether.melting_temperature_K``;
+    5. ``captured`` / ``escaped``: the centre of mass is back at its initial radius outbound (plus
+       ``run.settle_time_s``), eccentricity below / not below 1 (as :func:`tether_env.simulate`).
+
+    With ``enforce_limits=False``, 3 and 4 only cost and penalise (the paper studies' convention).
+    It is **truncated** (``outcome "time_limit"``) only when ``run.max_time_s`` is reached.
+    Limits are checked at the control steps. Stepping a finished episode raises ``RuntimeError``.
+
+    ## Arguments
+    ``gymnasium.make("TetherAerocapture-v0", **kwargs)`` (``"tether_env:..."`` imports the package):
+
+    - ``scenario`` (``"control_benchmark"``): a name in ``configs/scenarios``, a path, or a
+      :class:`~tether_env.scenario.Scenario`.
+    - ``action_mode`` (``"rate"``): ``"rate"`` or ``"tension"``.
+    - ``ctrl_dt_s`` (None: ``run.output_dt_s``, 1 s in the benchmark): control step, s.
+    - ``dispersions`` (``"none"``): ``"none"`` or ``"nominal"``.
+    - ``observation`` (``"measured"``): ``"measured"`` or ``"full"``.
+    - ``render_mode`` (None): ``"rgb_array"`` (matplotlib, no display needed) or ``"human"``.
+    - ``model`` (set by the id: ``"lumped"`` / ``"dumbbell"``; also ``"rigid"``).
+    - ``overrides`` (None): ``{"section.key": value}`` in the scenario file's units.
+    - ``enforce_limits`` (True), ``shaping_gamma`` (1.0), ``reward_weights`` (None: the defaults above).
+
+    Invalid values raise ``ValueError`` (:class:`~tether_env.scenario.ScenarioError` for the
+    scenario), unknown keywords ``TypeError``. ``reset(options={"overrides": {...}})`` applies
+    scenario overrides on top of the drawn dispersions for one episode.
+
+    ## Version History
+    - v0: initial release (lumped and dumbbell models, rate and tension reel commands, constraint
+      costs, dispersions, native vector environment, state snapshots, rendering).
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+
+    def __init__(self, scenario="control_benchmark", action_mode: str = "rate", ctrl_dt_s: float | None = None,
+                 dispersions: str = "none", observation: str = "measured", render_mode: str | None = None,
+                 model: str = "lumped", overrides: dict | None = None, enforce_limits: bool = True,
+                 shaping_gamma: float = 1.0, reward_weights: dict | None = None):
+        self.cfg = build_config(scenario=scenario, model=model, action_mode=action_mode, ctrl_dt_s=ctrl_dt_s,
+                                dispersions=dispersions, observation=observation, overrides=overrides,
+                                enforce_limits=enforce_limits, shaping_gamma=shaping_gamma,
+                                reward_weights=reward_weights, render_mode=render_mode)
+        self.render_mode = render_mode
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.cfg.obs_dim,), np.float32)
+        self._batch = Batch(self.cfg, 1, batched=False)
+        self._renderer = None
+        self._last_info: dict = {}
+
+    # --- Gymnasium API -------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        info = self._batch.reset_lane(0, self.np_random, options)
+        self._last_info = info
+        if self._renderer is not None:
+            self._renderer.clear()
+        if self.render_mode == "human":
+            self.render()
+        return self._batch.obs[0].astype(np.float32), info
+
+    def step(self, action):
+        if self._batch.done[0]:
+            raise RuntimeError("step() on a finished episode (or before reset()): call reset() first")
+        a = check_action(action, 1)
+        res = self._batch.step(a, _ACTIVE)
+        info = self._batch.lane_info(res, 0)
+        self._last_info = info
+        if self.render_mode == "human":
+            self.render()
+        return (res["obs"][0].astype(np.float32), float(res["reward"][0]), bool(res["terminated"][0]),
+                bool(res["truncated"][0]), info)
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode: pass render_mode='rgb_array' or 'human'")
+            return None
+        from tether_env.envs.render import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.cfg, human=self.render_mode == "human")
+        b = self._batch
+        frame = self._renderer.draw(b.models[0], b.Y[0], b.M[0], float(b.k[0] * self.cfg.ctrl_dt_s),
+                                    self._last_info)
+        return frame if self.render_mode == "rgb_array" else None
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # --- snapshots -----------------------------------------------------------------------------
+    def get_state(self) -> dict:
+        """A snapshot of the episode (physics state, reel command, episode book-keeping and the
+        random generator): :meth:`set_state` on this or another environment with the same
+        arguments continues it bit for bit. Picklable."""
+        b = self._batch
+        model = b.models[0]
+        if model is None:
+            raise RuntimeError("get_state() before reset()")
+        lane = {name: copy.deepcopy(getattr(b, name)[0]) for name in _LANE_FIELDS}
+        return {"version": 0, "model_kind": self.cfg.model_kind, "scenario": model.scenario,
+                "y": b.Y[0].copy(), "cmd": np.array(model.cmd, dtype=float), "lane": lane,
+                "dispersion": dict(b.dispersion[0]), "last_info": copy.deepcopy(self._last_info),
+                "rng": copy.deepcopy(self.np_random.bit_generator.state)}
+
+    def set_state(self, state: dict) -> None:
+        """Restore a :meth:`get_state` snapshot (ValueError if it belongs to another model)."""
+        if not isinstance(state, dict) or state.get("version") != 0:
+            raise ValueError("set_state: not a snapshot from get_state()")
+        if state["model_kind"] != self.cfg.model_kind:
+            raise ValueError(f"set_state: snapshot of a {state['model_kind']} model, this environment flies "
+                             f"{self.cfg.model_kind}")
+        b = self._batch
+        if state["y"].shape != b.Y[0].shape:
+            raise ValueError(f"set_state: state of length {state['y'].shape[0]}, expected {b.Y.shape[1]}")
+        model = b.models[0]
+        if model is None or model.scenario is not state["scenario"]:
+            model = make_model(state["scenario"])
+            model.check_dt(self.cfg.sim_dt_s)
+            b._install(0, model)
+        b.Y[0] = state["y"]
+        model.cmd[:] = state["cmd"]
+        for name, value in state["lane"].items():
+            getattr(b, name)[0] = copy.deepcopy(value)
+        b.dispersion[0] = dict(state["dispersion"])
+        self._last_info = copy.deepcopy(state["last_info"])
+        self.np_random.bit_generator.state = copy.deepcopy(state["rng"])
+
+    # --- conveniences --------------------------------------------------------------------------
+    @property
+    def model(self):
+        """The tether model of the current episode (:class:`~tether_env.physics.model.TetherModel`)."""
+        return self._batch.models[0]
+
+    @property
+    def scenario(self):
+        """The scenario of the current episode (dispersions applied)."""
+        m = self._batch.models[0]
+        return self.cfg.scenario if m is None else m.scenario
+
+    def measurements(self) -> dict:
+        """The current measurements in SI units, keyed as :data:`tether_env.policies.MEASUREMENTS`
+        (so a :class:`~tether_env.policies.Policy` can fly the environment)."""
+        return core.measurements(self._batch, 0)
+
+    def command_to_action(self, value: float) -> np.ndarray:
+        """The action that commands ``value`` in the action mode's unit (m/s or N)."""
+        return np.array([core.command_to_action(self.cfg, value)], dtype=np.float32)
+
+
+#: per-lane book-keeping arrays of a Batch that a snapshot carries
+_LANE_FIELDS = ("M", "k", "passed", "t_exit", "done", "outcome", "phi", "obs", "command", "r_start", "eps0",
+                "eps_goal", "eps_scale", "t_ref", "zscores")

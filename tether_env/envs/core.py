@@ -1,0 +1,519 @@
+"""The episode machinery shared by the single and the vector environment.
+
+:class:`EnvConfig` resolves the environment's arguments once (scenario, model, control step, limits,
+reward weights). :class:`Batch` holds ``n`` lanes (episodes) and steps them: the single environment
+is a batch of one lane, the vector environment a batch of ``num_envs``. Per lane, the physics goes
+through the model (``set_command``, ``advance`` or the model's own ``advance_kernel`` batched over
+lanes, and the measurement kernels of :mod:`tether_env.envs.kernels`); observation, reward, costs
+and termination are elementwise array arithmetic over the lanes, identical for one lane or many, so
+lane ``i`` of the vector environment is bit-for-bit the single environment seeded the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from tether_env import dispersions as disp
+from tether_env.envs import kernels as K
+from tether_env.envs.kernels import IMPACT, MELTED, NUMERICAL_FAILURE, RUNNING, SNAPPED
+from tether_env.physics import deployer as dep
+from tether_env.scenario import Scenario, ScenarioError, load_scenario
+from tether_env.simulate import make_model
+
+# --- outcomes (codes in tether_env.envs.kernels) ----------------------------------------------------
+
+#: ``info["outcome"]`` by code (None while the episode runs)
+OUTCOME_NAMES = (None, "captured", "escaped", "tether_snapped", "tether_melted", "impact",
+                 "numerical_failure", "time_limit")
+FAILURES = (SNAPPED, MELTED, IMPACT, NUMERICAL_FAILURE)
+
+#: reward terms, in the order they are summed (``reward == sum(info["reward_" + k] for k in ...)``)
+REWARD_TERMS = ("capture", "failure", "shaping", "tension", "temperature", "slack")
+#: constraint costs (``info["cost"] == sum(info["cost_" + k] for k in ...)``), seconds in violation
+COST_TERMS = ("tension", "temperature", "slack")
+
+#: default reward weights (``reward_weights`` argument)
+DEFAULT_WEIGHTS = {
+    "capture": 10.0,  # terminal bonus for a capture into a bound orbit (inside the target band)
+    "failure": 10.0,  # terminal penalty for tether_snapped, tether_melted, impact, numerical_failure
+    "shaping": 1.0,  # scale of the energy potential (it falls from -shaping at the start to 0 at the goal)
+    "tension": 1.0,  # per second at the breaking strength, linear from the working limit
+    "temperature": 1.0,  # per second at the melting temperature, linear from the working limit
+    "slack": 0.1,  # per second slack
+}
+
+ACTION_MODES = ("rate", "tension")
+OBSERVATIONS = ("measured", "full")
+MODEL_KINDS = ("lumped", "dumbbell", "rigid")
+RENDER_MODES = ("rgb_array", "human")
+#: every observation entry is clipped to [-OBS_BOUND, OBS_BOUND] (the normalised values are O(1))
+OBS_BOUND = 10.0
+
+#: the measured observation: (name, measurement column, unit, offset, scale key, description).
+#: entry = (value - offset) / scale; the scale keys are resolved per scenario in EnvConfig.
+MEASURED_OBS = (
+    ("time", None, "s", 0.0, "time", "time since the start of the episode"),
+    ("cm_altitude", K.M_ALTITUDE, "m", 0.0, "altitude", "centre-of-mass altitude (orbiter navigation)"),
+    ("radial_velocity", K.M_RADIAL_VELOCITY, "m/s", 0.0, "speed", "centre-of-mass radial velocity, + outbound"),
+    ("eccentricity", K.M_ECCENTRICITY, "-", 1.0, "one", "osculating eccentricity of the centre of mass, minus 1"),
+    ("specific_energy", K.M_ENERGY, "J/kg", 0.0, "energy", "specific orbital energy v^2/2 - mu/r"),
+    ("deployed_length", K.M_DEPLOYED_LENGTH, "m", 0.0, "length", "deployed tether (reel encoder)"),
+    ("reel_speed", K.M_REEL_SPEED, "m/s", 0.0, "reel_speed", "reel speed, + paying out (reel encoder)"),
+    ("tension_reel", K.M_TENSION_REEL, "N", 0.0, "strength", "tension at the deployer (load cell)"),
+    ("temperature_max", K.M_TEMPERATURE_MAX, "K", 0.0, "temperature",
+     "hottest tether temperature (T_ref when the thermal model is off)"),
+    ("probe_altitude", K.M_PROBE_ALTITUDE, "m", 0.0, "altitude", "probe altitude (probe navigation)"),
+)
+#: what observation="full" appends (privileged simulator state), then one z-score per dispersed key
+PRIVILEGED_OBS = (
+    ("cos_alpha", K.M_COS_ALPHA, "-", 0.0, "one", "cosine of the libration angle alpha (eq. 7)"),
+    ("sin_alpha", K.M_SIN_ALPHA, "-", 0.0, "one", "sine of the libration angle alpha"),
+    ("chord_length", K.M_LENGTH, "m", 0.0, "length", "probe-to-orbiter distance"),
+    ("tension_probe", K.M_TENSION_PROBE, "N", 0.0, "strength", "tension at the probe end"),
+    ("tension_orbiter", K.M_TENSION_ORBITER, "N", 0.0, "strength", "tension at the orbiter end"),
+    ("tension_max", K.M_TENSION_MAX, "N", 0.0, "strength", "largest tension along the tether"),
+    ("tension_min", K.M_TENSION_MIN, "N", 0.0, "strength", "smallest tension along the tether"),
+    ("temperature_mean", K.M_TEMPERATURE_MEAN, "K", 0.0, "temperature",
+     "mean tether temperature (T_ref when the thermal model is off)"),
+    ("orbiter_altitude", K.M_ORBITER_ALTITUDE, "m", 0.0, "altitude", "orbiter altitude"),
+)
+#: the dispersed keys whose z-scores observation="full" appends (the "nominal" set's keys)
+DISPERSION_KEYS = tuple(key for key, _, _ in disp.DISPERSIONS["nominal"])
+
+#: readouts copied into every step's info (SI), by measurement column
+INFO_READOUTS = (
+    ("eccentricity", K.M_ECCENTRICITY), ("apoapsis_m", K.M_APOAPSIS), ("periapsis_m", K.M_PERIAPSIS),
+    ("specific_energy_J_kg", K.M_ENERGY), ("cm_altitude_m", K.M_ALTITUDE),
+    ("probe_altitude_m", K.M_PROBE_ALTITUDE), ("tension_max_N", K.M_TENSION_MAX),
+    ("tension_reel_N", K.M_TENSION_REEL), ("deployed_length_m", K.M_DEPLOYED_LENGTH),
+    ("reel_speed_m_s", K.M_REEL_SPEED),
+)
+
+
+def _finite_number(name: str, value, lo: float | None = None, lo_open: bool = True, hi: float | None = None):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name}: {value!r} is not a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name}: {value!r} is not a finite number")
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        raise ValueError(f"{name}: {value!r} must be {'>' if lo_open else '>='} {lo:g}")
+    if hi is not None and v > hi:
+        raise ValueError(f"{name}: {value!r} must be <= {hi:g}")
+    return v
+
+
+def _choice(name: str, value, choices) -> str:
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name}: {value!r} is not one of {', '.join(map(repr, choices))}")
+    return value
+
+
+@dataclass
+class EnvConfig:
+    """The resolved arguments of an environment (see :class:`~tether_env.envs.TetherAerocaptureEnv`)."""
+
+    scenario: Scenario  # the base scenario, model.kind set, before dispersions
+    model_kind: str
+    action_mode: str
+    ctrl_dt_s: float
+    n_substeps: int  # derived: ceil(ctrl_dt_s / the model's largest stable step)
+    sim_dt_s: float  # derived: ctrl_dt_s / n_substeps
+    max_steps: int  # derived: run.max_time_s / ctrl_dt_s
+    dispersions: str
+    observation: str
+    enforce_limits: bool
+    shaping_gamma: float
+    weights: dict
+    render_mode: str | None
+    base_model: object = field(repr=False)
+    # limits and scales (SI)
+    strength_N: float = 0.0
+    tension_limit_N: float = 0.0
+    melting_K: float = 0.0
+    temperature_limit_K: float = 0.0
+    slack_N: float = 0.0
+    soi_m: float = math.inf
+    target_apoapsis_m: float | None = None
+    apoapsis_band_m: tuple = (0.0, math.inf)
+    command_range: tuple = (0.0, 0.0)
+    scales: dict = field(default_factory=dict)
+    obs_names: tuple = ()
+
+    @property
+    def obs_dim(self) -> int:
+        return len(self.obs_names)
+
+
+def build_config(scenario="control_benchmark", model: str = "lumped", action_mode: str = "rate",
+                 ctrl_dt_s: float | None = None, dispersions: str = "none", observation: str = "measured",
+                 overrides: dict | None = None, enforce_limits: bool = True, shaping_gamma: float = 1.0,
+                 reward_weights: dict | None = None, render_mode: str | None = None) -> EnvConfig:
+    """Validate the environment's arguments; ValueError (ScenarioError for the scenario) if invalid."""
+    model = _choice("model", model, MODEL_KINDS)
+    action_mode = _choice("action_mode", action_mode, ACTION_MODES)
+    dispersions = _choice("dispersions", dispersions, tuple(disp.names()))
+    observation = _choice("observation", observation, OBSERVATIONS)
+    if render_mode is not None:
+        render_mode = _choice("render_mode", render_mode, RENDER_MODES)
+    if not isinstance(enforce_limits, (bool, np.bool_)):
+        raise ValueError(f"enforce_limits: {enforce_limits!r} is not true or false")
+    shaping_gamma = _finite_number("shaping_gamma", shaping_gamma, lo=0.0, hi=1.0)
+    weights = dict(DEFAULT_WEIGHTS)
+    if reward_weights is not None:
+        if not isinstance(reward_weights, dict):
+            raise ValueError(f"reward_weights: {reward_weights!r} is not a mapping of term to weight")
+        for k, w in reward_weights.items():
+            if k not in DEFAULT_WEIGHTS:
+                raise ValueError(f"reward_weights: unknown term {k!r}; terms: {', '.join(DEFAULT_WEIGHTS)}")
+            weights[k] = _finite_number(f"reward_weights[{k!r}]", w, lo=0.0, lo_open=False)
+    if overrides is not None and not isinstance(overrides, dict):
+        raise ValueError(f"overrides: {overrides!r} is not a mapping of 'section.key' to value")
+    if not isinstance(scenario, (str, Path, Scenario)):
+        raise ValueError(f"scenario: {scenario!r} is not a scenario name, a path or a Scenario")
+    ov = dict(overrides or {})
+    ov.setdefault("model.kind", model)
+    if ov["model.kind"] != model:
+        raise ValueError(f"overrides['model.kind'] = {ov['model.kind']!r} contradicts model={model!r}")
+    scn = load_scenario(scenario, ov)
+    if scn.integrator.method != "rk4":
+        raise ScenarioError(f"{scn.source}: key 'integrator.method': value {scn.integrator.method!r} is not "
+                            f"supported by the environment; it steps the fixed-step kernel, use 'rk4'")
+    base_model = make_model(scn)
+    ctrl = scn.run.output_dt_s if ctrl_dt_s is None else _finite_number("ctrl_dt_s", ctrl_dt_s, lo=0.0)
+    if ctrl > scn.run.max_time_s:
+        raise ValueError(f"ctrl_dt_s: {ctrl:g} s is longer than the episode (run.max_time_s {scn.run.max_time_s:g} s)")
+    dt_max = scn.integrator.dt_s if scn.integrator.dt_s is not None else base_model.default_dt()
+    # MuJoCo Playground's habit: two named steps, n_substeps derived (the simulation step is the
+    # largest step <= the model's stable step that divides the control step)
+    n_sub = max(1, math.ceil(ctrl / dt_max * (1.0 - 1e-12)))
+    sim_dt = ctrl / n_sub
+    base_model.check_dt(sim_dt)
+    max_steps = int(math.floor(scn.run.max_time_s / ctrl + 1e-9))
+
+    tet, mis = scn.tether, scn.mission
+    strength = tet.strength_N
+    melting = tet.melting_temperature_K
+    t_lim = mis.temperature_limit_K if mis.temperature_limit_K is not None else 0.8 * melting
+    soi = float(getattr(scn.planet, "soi_radius_m", math.inf))
+    target = mis.target_apoapsis_m
+    band = (0.0, soi) if target is None else (target * (1.0 - mis.apoapsis_tolerance),
+                                              min(target * (1.0 + mis.apoapsis_tolerance), soi))
+    cmd_range = dep.command_limits(base_model.dp, dep.MODES[action_mode], strength)
+    scales = {"time": 1000.0, "altitude": 1e5, "speed": 1e3, "one": 1.0, "energy": 1e6,
+              "length": tet.length_m, "reel_speed": base_model.dp.max_speed_m_s, "strength": strength,
+              "temperature": t_lim}
+    names = [e[0] for e in MEASURED_OBS]
+    if observation == "full":
+        names += [e[0] for e in PRIVILEGED_OBS] + [f"dispersion:{k}" for k in DISPERSION_KEYS]
+    return EnvConfig(
+        scenario=scn, model_kind=model, action_mode=action_mode, ctrl_dt_s=ctrl, n_substeps=n_sub,
+        sim_dt_s=sim_dt, max_steps=max_steps, dispersions=dispersions, observation=observation,
+        enforce_limits=bool(enforce_limits), shaping_gamma=shaping_gamma, weights=weights,
+        render_mode=render_mode, base_model=base_model, strength_N=strength,
+        tension_limit_N=mis.tension_limit_fraction * strength, melting_K=melting, temperature_limit_K=t_lim,
+        slack_N=mis.slack_tension_N, soi_m=soi, target_apoapsis_m=target, apoapsis_band_m=band,
+        command_range=cmd_range, scales=scales, obs_names=tuple(names))
+
+
+def dispersion_zscores(scenario: Scenario, values: dict) -> np.ndarray:
+    """(value - nominal) / sigma of each key of :data:`DISPERSION_KEYS` (0 where not drawn)."""
+    raw = scenario.raw
+    out = np.zeros(len(DISPERSION_KEYS))
+    for j, (key, kind, par) in enumerate(disp.DISPERSIONS["nominal"]):
+        if key not in values:
+            continue
+        section, name = key.split(".")
+        base = float(raw[section][name])
+        sigma = {"lognormal": abs(base) * par, "normal_abs": par, "normal_rel": abs(base) * par,
+                 "uniform_abs": par}.get(kind, 0.0)
+        out[j] = (values[key] - base) / sigma if sigma > 0.0 else 0.0
+    return out
+
+
+def kernel_constants(cfg: EnvConfig):
+    """The constants of :func:`tether_env.envs.kernels.post_lanes`: the parameter vector and the
+    observation's columns (-1: time), offsets and scales."""
+    prm = np.zeros(K.N_PRM)
+    w = cfg.weights
+    prm[K.P_DT] = cfg.ctrl_dt_s
+    prm[K.P_STRENGTH] = cfg.strength_N
+    prm[K.P_TENSION_LIMIT] = cfg.tension_limit_N
+    prm[K.P_MELTING] = cfg.melting_K
+    prm[K.P_TEMPERATURE_LIMIT] = cfg.temperature_limit_K
+    prm[K.P_SLACK] = cfg.slack_N
+    prm[K.P_BAND_LO], prm[K.P_BAND_HI] = cfg.apoapsis_band_m
+    prm[K.P_SETTLE] = cfg.scenario.run.settle_time_s
+    prm[K.P_MAX_STEPS] = cfg.max_steps
+    prm[K.P_ENFORCE] = 1.0 if cfg.enforce_limits else 0.0
+    prm[K.P_GAMMA] = cfg.shaping_gamma
+    prm[K.P_W_CAPTURE] = w["capture"]
+    prm[K.P_W_FAILURE] = w["failure"]
+    prm[K.P_W_SHAPING] = w["shaping"]
+    prm[K.P_W_TENSION] = w["tension"]
+    prm[K.P_W_TEMPERATURE] = w["temperature"]
+    prm[K.P_W_SLACK] = w["slack"]
+    prm[K.P_TARGET] = 0.0 if cfg.target_apoapsis_m is None else 1.0
+    prm[K.P_OBS_BOUND] = OBS_BOUND
+    entries = MEASURED_OBS + (PRIVILEGED_OBS if cfg.observation == "full" else ())
+    cols = np.array([-1 if e[1] is None else e[1] for e in entries], dtype=np.int64)
+    off = np.array([e[3] for e in entries], dtype=float)
+    scale = np.array([cfg.scales[e[4]] for e in entries], dtype=float)
+    return prm, cols, off, scale
+
+
+class Batch:
+    """``n`` lanes of the environment (see the module docstring).
+
+    Parameters
+    ----------
+    cfg : EnvConfig
+    n : number of lanes
+    batched : step with the ``prange`` kernels over lanes (the vector environment); else one lane
+        at a time through the model interface (the single environment)
+    """
+
+    def __init__(self, cfg: EnvConfig, n: int, batched: bool):
+        self.cfg = cfg
+        self.n = n
+        self.batched = batched
+        ns = cfg.base_model.initial_state().shape[0]
+        self.Y = np.zeros((n, ns))
+        self.M = np.zeros((n, K.N_MEAS))
+        self._M_new = np.zeros((n, K.N_MEAS))
+        self.k = np.zeros(n, dtype=np.int64)
+        self.passed = np.zeros(n, dtype=bool)
+        self.t_exit = np.full(n, np.nan)
+        self.done = np.ones(n, dtype=bool)  # no episode until reset
+        self.outcome = np.zeros(n, dtype=np.int64)
+        self.phi = np.zeros(n)
+        self.obs = np.zeros((n, cfg.obs_dim))
+        self.command = np.zeros(n)
+        self.r_start = np.zeros(n)
+        self.eps0 = np.zeros(n)
+        self.eps_goal = np.zeros(n)
+        self.eps_scale = np.ones(n)
+        self.t_ref = np.zeros(n)
+        self.zscores = np.zeros((n, len(DISPERSION_KEYS) if cfg.observation == "full" else 0))
+        self._prm, self._obs_cols, self._obs_off, self._obs_scale = kernel_constants(cfg)
+        self.models: list = [None] * n
+        self.dispersion: list[dict] = [{} for _ in range(n)]
+        self._y0: list = [None] * n
+        self._meas: list = [None] * n  # (kernel, args) or None: measure_python
+        self._adv: list = [None] * n  # (kernel, args) or None: model.advance
+        self._adv_list = None
+        self._meas_list = None
+        self._status = np.zeros(n, dtype=np.int64)
+
+    # --- lanes ---------------------------------------------------------------------------------
+    def _install(self, i: int, model) -> None:
+        self.models[i] = model
+        self._y0[i] = model.initial_state()
+        self._meas[i] = K.measure_spec(model)
+        self._adv[i] = K.advance_spec(model)
+        if self._adv_list is not None:
+            self._set_lists(i)
+
+    def _set_lists(self, i: int) -> None:
+        if self._adv[i] is None or self._meas[i] is None:
+            self._adv_list = self._meas_list = None
+        else:
+            self._adv_list[i] = self._adv[i][1]
+            self._meas_list[i] = self._meas[i][1]
+
+    def _build_lists(self) -> bool:
+        """The typed lists of per-lane kernel arguments for the batched kernels; False if some lane
+        has no kernel (then the lanes are stepped one by one)."""
+        if self._adv_list is not None:
+            return True
+        if any(a is None for a in self._adv) or any(m is None for m in self._meas):
+            return False
+        if len({a[0] for a in self._adv}) != 1 or len({m[0] for m in self._meas}) != 1:
+            return False
+        self._adv_list = K.typed_list([a[1] for a in self._adv])
+        self._meas_list = K.typed_list([m[1] for m in self._meas])
+        return True
+
+    def reset_lane(self, i: int, rng: np.random.Generator, options: dict | None = None) -> dict:
+        """Start a new episode on lane ``i``: draw the dispersions from ``rng``, build the model if the
+        scenario changed, put the state on the approach hyperbola. Returns the reset info."""
+        cfg = self.cfg
+        base = cfg.scenario
+        values = disp.draw(cfg.dispersions, rng, base)
+        extra = {}
+        if options:
+            unknown = set(options) - {"overrides"}
+            if unknown:
+                raise ValueError(f"reset options: unknown key {sorted(unknown)[0]!r}; allowed: 'overrides'")
+            extra = options.get("overrides") or {}
+            if not isinstance(extra, dict):
+                raise ValueError(f"reset options['overrides']: {extra!r} is not a mapping of 'section.key' to value")
+            if "model.kind" in extra and extra["model.kind"] != cfg.model_kind:
+                raise ValueError("reset options['overrides']: model.kind cannot change within an environment")
+        ov = {**values, **extra}
+        scn = base.replace(**ov) if ov else base
+        model = self.models[i]
+        if model is None or model.scenario is not scn:
+            if not ov and cfg.base_model is not None and i == 0 and not self.batched:
+                model = cfg.base_model
+            else:
+                model = make_model(scn)
+                model.check_dt(cfg.sim_dt_s)
+            self._install(i, model)
+        self.dispersion[i] = {k: float(v) for k, v in values.items()}
+        self.Y[i] = self._y0[i]
+        model.set_command("rate", 0.0)  # the reel holds until the first action
+        self.k[i] = 0
+        self.passed[i] = False
+        self.t_exit[i] = np.nan
+        self.done[i] = False
+        self.outcome[i] = RUNNING
+        self.command[i] = 0.0
+        self._measure_one(i, self.M)
+        r_p = scn.approach.semi_major_axis_m * (1.0 - scn.approach.eccentricity)
+        mu = model.mu
+        r_goal = cfg.target_apoapsis_m if cfg.target_apoapsis_m is not None else cfg.soi_m
+        self.eps_goal[i] = -mu / (r_p + r_goal)  # energy of the orbit (r_p, r_goal); 0 for r_goal = inf
+        self.eps0[i] = self.M[i, K.M_ENERGY]
+        self.eps_scale[i] = max(abs(self.eps0[i] - self.eps_goal[i]), 1.0)
+        self.r_start[i] = scn.approach.initial_radius_m
+        self.t_ref[i] = model.tp.reference_temperature_K
+        if cfg.observation == "full":
+            self.zscores[i] = dispersion_zscores(base, values)
+        self.phi[i] = K.potential(self.M[i, K.M_ENERGY], self.eps_goal[i], self.eps_scale[i],
+                                  self._prm[K.P_W_SHAPING], cfg.target_apoapsis_m is not None)
+        K.observe_row(self.obs[i], self.M[i], 0.0, self.t_ref[i], self.zscores[i], self._obs_cols, self._obs_off,
+                      self._obs_scale, OBS_BOUND)
+        info = {"outcome": None, "t_s": 0.0, "dispersion": dict(self.dispersion[i]), "scenario": scn.name}
+        info.update(self._readouts(self.M[i]))
+        return info
+
+    # --- stepping ------------------------------------------------------------------------------
+    def _measure_one(self, i: int, out: np.ndarray) -> None:
+        spec = self._meas[i]
+        y = self.Y[i]
+        try:
+            if spec is not None:
+                spec[0](out[i], y, *spec[1])
+            else:
+                K.measure_python(self.models[i], float(self.k[i] * self.cfg.ctrl_dt_s), y, out[i])
+        except (ArithmeticError, ValueError):
+            out[i] = np.nan
+
+    def _advance_one(self, i: int) -> bool:
+        cfg = self.cfg
+        try:
+            return bool(self.models[i].advance(self.Y[i], float(self.k[i] * cfg.ctrl_dt_s), cfg.sim_dt_s,
+                                               cfg.n_substeps))
+        except (ArithmeticError, ValueError):
+            return False
+
+    def scale_actions(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Physical commands for actions in [-1, 1] (clipped), and where clipping happened."""
+        lo, hi = self.cfg.command_range
+        a = np.clip(actions, -1.0, 1.0)
+        return lo + 0.5 * (a + 1.0) * (hi - lo), a != actions
+
+    def step(self, actions: np.ndarray, active: np.ndarray) -> dict:
+        """Apply ``actions`` (shape (n,), finite) on the ``active`` lanes and advance them one
+        control step. Returns the step results of the active lanes as arrays (see :meth:`_post`)."""
+        cfg = self.cfg
+        idx = np.flatnonzero(active)
+        cmd, clipped = self.scale_actions(actions)
+        for i in idx:
+            self.models[i].set_command(cfg.action_mode, float(cmd[i]))
+        self.command[idx] = cmd[idx]
+        if self.batched and self._build_lists():
+            y_prev = self.Y[idx].copy()
+            status = self._status
+            status[:] = 0
+            try:
+                K.advance_lanes(self._adv[idx[0]][0], self.Y, cfg.sim_dt_s, cfg.n_substeps, self._adv_list,
+                                active, status)
+            except (ArithmeticError, ValueError):  # a lane raised: redo the step lane by lane
+                self.Y[idx] = y_prev
+                ok = self._step_lanes(idx)
+            else:
+                ok = status == 0
+                self.k[idx] += 1
+                try:
+                    K.measure_lanes(self._meas[idx[0]][0], self._M_new, self.Y, self._meas_list, active)
+                except (ArithmeticError, ValueError):
+                    for i in idx:
+                        self._measure_one(i, self._M_new)
+        else:
+            ok = self._step_lanes(idx)
+        return self._post(idx, ok[idx], clipped[idx])
+
+    def _step_lanes(self, idx) -> np.ndarray:
+        ok = np.ones(self.n, dtype=bool)
+        for i in idx:
+            ok[i] = self._advance_one(i)
+            self.k[i] += 1
+            self._measure_one(i, self._M_new)
+        return ok
+
+    # --- observation, reward, termination (tether_env.envs.kernels.post_lanes) -----------------
+    def _post(self, idx, ok, clipped) -> dict:
+        m = len(idx)
+        out = {"terms": np.zeros((len(REWARD_TERMS), m)), "costs": np.zeros((len(COST_TERMS), m)),
+               "reward": np.zeros(m), "cost": np.zeros(m), "terminated": np.zeros(m, dtype=bool),
+               "truncated": np.zeros(m, dtype=bool), "success": np.zeros(m, dtype=bool)}
+        K.post_lanes(idx, ok, self._M_new, self.M, self.k, self.passed, self.t_exit, self.phi, self.done,
+                     self.outcome, self.obs, self.r_start, self.eps_goal, self.eps_scale, self.t_ref, self.zscores,
+                     self._prm, self._obs_cols, self._obs_off, self._obs_scale, out["terms"], out["costs"],
+                     out["reward"], out["cost"], out["terminated"], out["truncated"], out["success"])
+        out.update(obs=self.obs[idx], outcome=self.outcome[idx], t_s=self.k[idx] * self.cfg.ctrl_dt_s,
+                   command=self.command[idx], action_clipped=clipped, M=self.M[idx])
+        for j, name in enumerate(REWARD_TERMS):
+            out["reward_" + name] = out["terms"][j]
+        for j, name in enumerate(COST_TERMS):
+            out["cost_" + name] = out["costs"][j]
+        return out
+
+    def _readouts(self, m_row) -> dict:
+        out = {k: float(m_row[c]) for k, c in INFO_READOUTS}
+        temp = float(m_row[K.M_TEMPERATURE_MAX])
+        out["temperature_max_K"] = None if math.isnan(temp) else temp  # None: thermal model off
+        return out
+
+    def lane_info(self, res: dict, j: int) -> dict:
+        """The info dict of the j-th lane of a :meth:`step` result."""
+        info = {"outcome": OUTCOME_NAMES[int(res["outcome"][j])], "success": bool(res["success"][j]),
+                "t_s": float(res["t_s"][j]), "command": float(res["command"][j]),
+                "action_clipped": bool(res["action_clipped"][j])}
+        for name in REWARD_TERMS:
+            info["reward_" + name] = float(res["reward_" + name][j])
+        info["cost"] = float(res["cost"][j])
+        for name in COST_TERMS:
+            info["cost_" + name] = float(res["cost_" + name][j])
+        info.update(self._readouts(res["M"][j]))
+        return info
+
+
+def measurements(batch: Batch, i: int) -> dict:
+    """Lane ``i``'s measurements in SI, keyed as :data:`tether_env.policies.MEASUREMENTS`."""
+    m = batch.M[i]
+    return {
+        "t_s": float(batch.k[i] * batch.cfg.ctrl_dt_s),
+        "cm_radius_m": float(m[K.M_RADIUS]),
+        "cm_altitude_m": float(m[K.M_ALTITUDE]),
+        "radial_velocity_m_s": float(m[K.M_RADIAL_VELOCITY]),
+        "eccentricity": float(m[K.M_ECCENTRICITY]),
+        "specific_energy_J_kg": float(m[K.M_ENERGY]),
+        "deployed_length_m": float(m[K.M_DEPLOYED_LENGTH]),
+        "reel_speed_m_s": float(m[K.M_REEL_SPEED]),
+        "tension_reel_N": float(m[K.M_TENSION_REEL]),
+        "temperature_max_K": float(m[K.M_TEMPERATURE_MAX]),
+        "probe_altitude_m": float(m[K.M_PROBE_ALTITUDE]),
+    }
+
+
+def command_to_action(cfg: EnvConfig, value: float) -> float:
+    """The action in [-1, 1] that commands ``value`` (m/s or N), clipped to the command range."""
+    lo, hi = cfg.command_range
+    return float(np.clip(2.0 * (float(value) - lo) / (hi - lo) - 1.0, -1.0, 1.0))

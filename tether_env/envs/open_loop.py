@@ -1,0 +1,49 @@
+"""Open-loop reel schedules for the benchmark: the baseline that closed-loop control must beat.
+
+:data:`CONTROL_BENCHMARK_SCHEDULE` is the reel-speed schedule found for
+``configs/scenarios/control_benchmark.yaml`` by differential evolution (10 knots every 50 s, each in
+[-20, 20] m/s, minimising the final eccentricity of the dumbbell model plus a penalty above the
+working tension limit): reel in 1.6 km before the pass, then pay out through the drag pulse, which
+lowers the probe deeper into the atmosphere while it is there. Speeds are linear between knots and
+held after the last one; the reel servo applies its own acceleration limit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: (time s, commanded reel speed m/s, + pays out)
+CONTROL_BENCHMARK_SCHEDULE = (
+    (0.0, -9.47), (50.0, -17.92), (100.0, -10.24), (150.0, 16.88), (200.0, 14.22), (250.0, 16.98),
+    (300.0, 18.74), (350.0, 17.47), (400.0, -3.57), (450.0, 11.69),
+)
+
+
+def schedule_command(schedule, t_s: float) -> float:
+    """The schedule's command at time ``t_s`` (piecewise linear, held outside the knots)."""
+    pts = np.asarray(schedule, dtype=float)
+    return float(np.interp(t_s, pts[:, 0], pts[:, 1]))
+
+
+def fly(env, schedule=CONTROL_BENCHMARK_SCHEDULE, seed: int | None = None, options: dict | None = None) -> dict:
+    """Fly one episode of ``env`` (an :class:`~tether_env.envs.TetherAerocaptureEnv` in
+    ``action_mode="rate"``) open loop with ``schedule``; returns the last step's info plus the
+    episode's ``return``, ``max_tension_N``, ``max_temperature_K`` and ``total_cost``."""
+    u = env.unwrapped
+    if u.cfg.action_mode != "rate":
+        raise ValueError("fly: the schedule commands reel speeds; use action_mode='rate'")
+    _, info = env.reset(seed=seed, options=options)
+    ret = cost = 0.0
+    t_max = temp_max = 0.0
+    t = 0.0
+    while True:
+        _, r, term, trunc, info = env.step(u.command_to_action(schedule_command(schedule, t)))
+        t = info["t_s"]
+        ret += r
+        cost += info["cost"]
+        t_max = max(t_max, info["tension_max_N"])
+        if info["temperature_max_K"] is not None:
+            temp_max = max(temp_max, info["temperature_max_K"])
+        if term or trunc:
+            break
+    return {**info, "return": ret, "total_cost": cost, "max_tension_N": t_max, "max_temperature_K": temp_max}
