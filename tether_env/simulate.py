@@ -71,7 +71,11 @@ class Integrator:
         self.t = 0.0
         self.method = method
         if method == "rk4":
-            self.dt = model.default_dt() if dt is None else dt
+            if dt is None:
+                # the default step, shortened so that a whole number of steps fills each output
+                # interval (n_substeps derived, never typed; one kernel call per interval)
+                dt = max_step / math.ceil(max_step / model.default_dt() - 1e-9)
+            self.dt = dt
             model.check_dt(self.dt)
         elif method == "dop853":
             self.dt = math.nan

@@ -76,8 +76,10 @@ def orbit_elements(mu: float, r: np.ndarray, v: np.ndarray) -> dict:
     v = np.asarray(v, dtype=float)
     e = float(eccentricity(mu, r, v))
     eps = specific_energy(mu, r, v)
-    h = np.linalg.norm(np.cross(r, v))
-    p = h * h / mu
+    hx = r[1] * v[2] - r[2] * v[1]  # h = r x v, written out: np.cross is slow on 3-vectors
+    hy = r[2] * v[0] - r[0] * v[2]
+    hz = r[0] * v[1] - r[1] * v[0]
+    p = float(hx * hx + hy * hy + hz * hz) / mu
     rp = p / (1.0 + e)
     a = -mu / (2.0 * eps) if eps != 0.0 else math.inf
     ra = p / (1.0 - e) if e < 1.0 else None
