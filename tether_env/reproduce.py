@@ -197,7 +197,8 @@ def figs08_11_lumped(rep: Report, bar) -> None:
 
     # Fig. 8: the tether's shape in the centre-of-mass frame, lateral deviation exaggerated
     fig, ax = plt.subplots(figsize=(6, 6))
-    for k in range(0, len(t), max(1, len(t) // 24)):
+    in_pass = np.flatnonzero((t >= 180.0) & (t <= 360.0))
+    for k in in_pass[::10]:
         pos = model.bead_positions(s["state"][k])
         r_cm, _ = model.cm_state(s["state"][k])
         rel = pos - r_cm
@@ -205,11 +206,11 @@ def figs08_11_lumped(rep: Report, bar) -> None:
         e = chord / np.linalg.norm(chord)
         lat = s["lateral_displacement_m"][k][: len(rel)]
         n_hat = np.cross([0, 0, 1.0], e)
-        shown = rel + 20.0 * lat[:, None] * n_hat[None, :]  # x20 lateral
-        ax.plot(shown[:, 0] / 1e3, shown[:, 1] / 1e3, lw=0.8, color=plt.cm.viridis(k / len(t)))
+        shown = rel + 5.0 * lat[:, None] * n_hat[None, :]  # x5 lateral
+        ax.plot(shown[:, 0] / 1e3, shown[:, 1] / 1e3, lw=0.8, color=plt.cm.viridis((t[k] - 180.0) / 180.0))
         ax.plot(shown[0, 0] / 1e3, shown[0, 1] / 1e3, "o", ms=2, color="r")
     ax.set(xlabel="x - x_cm [km]", ylabel="y - y_cm [km]", aspect="equal",
-           title="probe (red dot); lateral deviation x20; colour = time")
+           title="180-360 s every 10 s; probe: red dot; lateral deviation x5")
     rep.save(fig, "fig08_shape.png", "Fig. 8 - scaled shape of the flexible tether during the pass")
 
     # Fig. 9: tension along the tether over time, eccentricity, angle of the incident flow
@@ -246,17 +247,27 @@ def figs08_11_lumped(rep: Report, bar) -> None:
         + (", orbiter end" if at_orbiter else ", not at the orbiter end"),
         "reproduced" if 1000 < spread["paper_calibrated"] < 2000 and at_orbiter else "differs",
         "largest spread of the segment tensions during the pass; tether drag loads the tether progressively"))
-    rig = rep.rigid["paper_calibrated", 40].summary["e_final"] if hasattr(rep, "rigid") else math.nan
+    rig = rep.rigid["paper_calibrated", 40].summary["e_final"]
+    rig_t = rep.rigid["paper_table1", 40].summary["e_final"]
     rep.claims.append(Claim(
         "V.A.3, Fig. 9b", "the flexible tether (30 masses) ends above the rigid one", "above",
-        _fmt(runs["paper_table1"].summary["e_final"]), _fmt(res.summary["e_final"]) + f" (rigid {_fmt(rig)})",
+        _fmt(runs["paper_table1"].summary["e_final"]) + f" (rigid {_fmt(rig_t)})",
+        _fmt(res.summary["e_final"]) + f" (rigid {_fmt(rig)})",
         "reproduced" if res.summary["e_final"] > rig else "differs",
         "the passive flexible tether escapes on paper_calibrated (physics.md)"))
     crossings = int(np.sum(np.diff(np.sign(s["eccentricity"] - 1.0)) != 0))
+    after = t > t[-1] - 150.0
+    swing = float(np.ptp(s["eccentricity"][after]))
+    lat_max = float(np.nanmax(np.abs(s["lateral_displacement_m"])))
     rep.claims.append(Claim(
         "V.A.3, Figs. 9b-10", "after impact the eccentricity oscillates between hyperbolic and elliptic", "oscillates",
-        "-", f"{crossings} crossing(s) of e = 1", "partly" if crossings <= 1 else "reproduced",
-        "e oscillates with the tether's longitudinal and lateral modes after the pass; its swing is ~1e-6 here"))
+        "-", f"{crossings} crossing(s) of e = 1; swing {swing:.1e} over the last 150 s",
+        "reproduced" if crossings > 1 else "partly",
+        "the residual longitudinal/lateral waves move the centre of mass's osculating e only by this much here"))
+    rep.claims.append(Claim(
+        "V.A.3, Figs. 8, 11", "the tether stays essentially straight; a lateral travelling wave remains after the pass",
+        "nearly straight, residual wave", "-", f"max bow from the chord {lat_max:.0f} m ({100 * lat_max / 21046:.1f} % of the length), at periapsis",
+        "reproduced" if lat_max < 0.05 * 21046 else "differs", "Fig. 11 shows the wave after the pass"))
     rep.lumped = runs
 
 
