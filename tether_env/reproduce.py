@@ -266,7 +266,8 @@ def figs08_11_lumped(rep: Report, bar) -> None:
         "the residual longitudinal/lateral waves move the centre of mass's osculating e only by this much here"))
     rep.claims.append(Claim(
         "V.A.3, Figs. 8, 11", "the tether stays essentially straight; a lateral travelling wave remains after the pass",
-        "nearly straight, residual wave", "-", f"max bow from the chord {lat_max:.0f} m ({100 * lat_max / 21046:.1f} % of the length), at periapsis",
+        "nearly straight, residual wave", "-",
+        f"max bow from the chord {lat_max:.0f} m ({100 * lat_max / 21046:.1f} % of the length), at periapsis",
         "reproduced" if lat_max < 0.05 * 21046 else "differs", "Fig. 11 shows the wave after the pass"))
     rep.lumped = runs
 
@@ -286,7 +287,8 @@ def fig10_heating_long(rep: Report, bar) -> None:
     ax.set(xlabel="time [s]", ylabel="eccentricity", ylim=(0.998, 1.002))
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    rep.save(fig, "fig10_heating_eccentricity.png", "Fig. 10 - flexible tether, eccentricity after the pass (paper_thermal)")
+    rep.save(fig, "fig10_heating_eccentricity.png",
+             "Fig. 10 - flexible tether, eccentricity after the pass (paper_thermal)")
     rep.claims.append(Claim(
         "V.B, Fig. 10", "with thermal strain the flexible system does not remain captured", "escapes with heating",
         "-", f"xi=0: {_fmt(a.summary['e_final'])}; xi=1e-5: {_fmt(b.summary['e_final'])}",
