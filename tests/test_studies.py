@@ -75,3 +75,14 @@ def test_corridor_is_empty_for_the_paper_tether():
     res = studies.corridor("paper_calibrated", "approach.initial_radius_km", 3650.0, 3670.0, n_scan=3,
                            criterion="within-limits", overrides=FAST)
     assert res.lower is None and res.width == 0.0
+
+
+def test_sweep_through_a_local_dask_cluster_matches_serial():
+    """The cluster path: start a Dask cluster of two worker processes on this machine, connect to it
+    by its address as a user would to a remote one, and run a small sweep through it."""
+    distributed = pytest.importorskip("distributed")
+    axes = ["approach.initial_radius_km=3650:3660:2"]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
+        rows = studies.sweep("paper_calibrated", axes, executor="dask", address=cl.scheduler_address, overrides=FAST)
+    serial = studies.sweep("paper_calibrated", axes, executor="serial", overrides=FAST)
+    assert [r["e_final"] for r in rows] == [r["e_final"] for r in serial]

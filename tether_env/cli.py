@@ -73,8 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=_positive_int, default=0, help="Monte Carlo samples (per grid point)")
     p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
-    p.add_argument("--executor", choices=("process", "serial", "ray"), default="process",
-                   help="local process pool (default), serial, or an existing Ray cluster")
+    p.add_argument("--executor", choices=("process", "serial", "dask"), default="process",
+                   help="local process pool (default), serial, or a Dask cluster (--address, else a local one)")
+    p.add_argument("--address", default=None, help="dask: the scheduler address of an existing cluster, e.g. tcp://head:8786")
     p.add_argument("--workers", type=_positive_int, default=None, help="pool size (default: all cores)")
     p.add_argument("--out", metavar="DIR", default="out/sweep", help="where sweep.csv and plots go")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
@@ -139,7 +140,7 @@ def _cmd_sweep(args) -> int:
 
     rows = studies.sweep(args.scenario, args.param, dispersions=args.dispersions, samples=args.samples,
                          seed=args.seed, policy=args.policy, executor=args.executor, workers=args.workers,
-                         progress=not args.json, overrides=args.set)
+                         progress=not args.json, overrides=args.set, address=args.address)
     path = studies.write_table(rows, __import__("pathlib").Path(args.out) / "sweep.csv")
     plots = studies.plot_sweep(rows, args.param, args.out)
     if args.json:

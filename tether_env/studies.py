@@ -3,8 +3,9 @@ the capture corridor.
 
 * :func:`sweep` runs a grid (cartesian product of ``KEY=START:STOP:N`` axes, file units) or Monte
   Carlo samples (a named dispersion set, :mod:`tether_env.dispersions`) of any scenario, on a local
-  process pool (default), serially, or on an existing Ray cluster (``executor="ray"``; Ray is an
-  optional extra imported only then). Every run is independent and deterministic, so the pool gives
+  process pool (default), serially, or on a Dask cluster (``executor="dask"`` with the scheduler's
+  ``address``, or a local cluster without one; Dask is the optional ``cluster`` extra, imported
+  only then). Every run is independent and deterministic, so the pool gives
   the same numbers as the serial run.
 * :func:`corridor` finds, by a bracketing scan and bisection, the interval of one entry parameter
   over which a policy captures into a bound orbit within the tension and temperature limits (the
@@ -65,7 +66,7 @@ def _run_one(args) -> dict:
     return row
 
 
-def _map(fn, jobs: list, executor: str, workers: int | None, progress: bool) -> list:
+def _map(fn, jobs: list, executor: str, workers: int | None, progress: bool, address: str | None = None) -> list:
     bar = None
     if progress:
         from tqdm import tqdm
@@ -85,21 +86,22 @@ def _map(fn, jobs: list, executor: str, workers: int | None, progress: bool) -> 
                 out.append(r)
                 if bar is not None:
                     bar.update()
-    elif executor == "ray":
+    elif executor == "dask":
         try:
-            import ray
+            from distributed import Client
         except ImportError:
-            raise ValueError("--executor ray: Ray is not installed; pip install 'ray[default]' "
-                             "(and start or connect to a cluster)") from None
-        if not ray.is_initialized():
-            ray.init(address="auto" if workers is None else None, num_cpus=workers,
-                     ignore_reinit_error=True)
-        remote = ray.remote(fn)
-        out = ray.get([remote.remote(j) for j in jobs])
-        if bar is not None:
-            bar.update(len(jobs))
+            raise ValueError("--executor dask: Dask is not installed; pip install 'tether-aerocapture[cluster]' "
+                             "(dask[distributed])") from None
+        # an existing cluster's scheduler address (e.g. tcp://head:8786), or a local cluster
+        with (Client(address) if address else Client(n_workers=workers or 2, threads_per_worker=1,
+                                                     processes=True, dashboard_address=None)) as client:
+            futures = client.map(fn, jobs, pure=False)
+            for fut in futures:
+                out.append(fut.result())
+                if bar is not None:
+                    bar.update()
     else:
-        raise ValueError(f"--executor {executor!r}: expected process, serial or ray")
+        raise ValueError(f"--executor {executor!r}: expected process, serial or dask")
     if bar is not None:
         bar.close()
     return out
@@ -107,7 +109,8 @@ def _map(fn, jobs: list, executor: str, workers: int | None, progress: bool) -> 
 
 def sweep(scenario: Scenario | str, axes: list[str] | None = None, *, dispersions: str | None = None,
           samples: int = 0, seed: int = 0, policy: str | None = None, executor: str = "process",
-          workers: int | None = None, progress: bool = False, overrides=None) -> list[dict]:
+          workers: int | None = None, progress: bool = False, overrides=None,
+          address: str | None = None) -> list[dict]:
     """Run a grid over ``axes`` (``KEY=START:STOP:N`` strings) and/or ``samples`` Monte Carlo draws of
     ``dispersions``; returns one row per run (the overrides, then :data:`SUMMARY_FIELDS`)."""
     scn = load_scenario(scenario, overrides)
@@ -126,7 +129,7 @@ def sweep(scenario: Scenario | str, axes: list[str] | None = None, *, dispersion
                 jobs.append((scn, {**draw, **point}, policy, {"sample": i}))
     else:
         jobs = [(scn, point, policy, {}) for point in points]
-    return _map(_run_one, jobs, executor, workers, progress)
+    return _map(_run_one, jobs, executor, workers, progress, address)
 
 
 def write_table(rows: list[dict], path: str | Path) -> Path:
