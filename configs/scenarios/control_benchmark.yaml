@@ -26,8 +26,6 @@
 #      peak temperature within 10 K of 30 beads (passive), at about half the cost per step.
 base: paper_calibrated.yaml
 name: control_benchmark
-approach:
-  eccentricity: 1.5693             # periapsis radius 3472.09 km: 28 m above paper_calibrated
 tether:
   ultimate_strength_GPa: 5.0       # strength 5.0 GPa x 1.70 mm^2 = 8.51 kN (paper: 2.4 GPa, 4.08 kN)
 thermal:

@@ -1,10 +1,11 @@
 """Open-loop reel schedules for the benchmark: the baseline that closed-loop control must beat.
 
 :data:`CONTROL_BENCHMARK_SCHEDULE` is the reel-speed schedule found for
-``configs/scenarios/control_benchmark.yaml`` by differential evolution (10 knots every 50 s, each in
-[-20, 20] m/s, minimising the final eccentricity of the dumbbell model plus a penalty above the
-working tension limit): reel in 1.6 km before the pass, then pay out through the drag pulse, which
-lowers the probe deeper into the atmosphere while it is there. Speeds are linear between knots and
+``configs/scenarios/control_benchmark.yaml`` by differential evolution (scipy, 10 knots every 50 s,
+each in [-20, 20] m/s, 40 generations of 80, minimising the final eccentricity of the lumped model
+plus a penalty above the working tension limit): pay out, reel in before the pass (which spins the
+tether up and shifts the probe's dip), pay out through the drag pulse (the probe goes deeper while
+it is there), reel in after it. Speeds are linear between knots and
 held after the last one; the reel servo applies its own acceleration limit.
 """
 
@@ -14,8 +15,8 @@ import numpy as np
 
 #: (time s, commanded reel speed m/s, + pays out)
 CONTROL_BENCHMARK_SCHEDULE = (
-    (0.0, -9.47), (50.0, -17.92), (100.0, -10.24), (150.0, 16.88), (200.0, 14.22), (250.0, 16.98),
-    (300.0, 18.74), (350.0, 17.47), (400.0, -3.57), (450.0, 11.69),
+    (0.0, 16.28), (50.0, -18.32), (100.0, -12.03), (150.0, 14.03), (200.0, 19.69), (250.0, 18.18),
+    (300.0, 16.6), (350.0, -16.84), (400.0, -18.35), (450.0, -5.21),
 )
 
 
