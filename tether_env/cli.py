@@ -54,9 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "is back at its initial radius outbound (plus run.settle_time_s).")
     p.add_argument("scenario", help="scenario YAML file, or a name in configs/scenarios "
                                     "(paper_table1, paper_calibrated, paper_thermal, ...)")
-    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                   help="override a scenario value in the file's units, e.g. --set model.kind=lumped "
-                        "(repeatable)")
+    _add_set(p)
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--out", metavar="DIR", help="write timeseries.npz, summary.json and PNG plots to DIR")
     p.add_argument("--progress", action="store_true", help="show a progress bar over simulated time")
@@ -72,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dispersions", choices=dispersion_names(), help="Monte Carlo dispersion set")
     p.add_argument("--samples", type=_positive_int, default=0, help="Monte Carlo samples (per grid point)")
     p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
-    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    _add_set(p)
     p.add_argument("--executor", choices=("process", "serial", "dask"), default="process",
                    help="local process pool (default), serial, or a Dask cluster (--address, else a local one)")
     p.add_argument("--address", default=None, help="dask: the scheduler address of an existing cluster, e.g. tcp://head:8786")
@@ -93,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tol", type=float, default=None, help="edge tolerance (default: range / 1000)")
     p.add_argument("--criterion", choices=("within-limits", "bound", "capture"), default="within-limits",
                    help="within-limits: bound orbit, tension <= strength, temperature <= melting")
-    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    _add_set(p)
     p.add_argument("--json", action="store_true")
     _add_policy(p)
     p.set_defaults(func=_cmd_corridor)
@@ -128,6 +126,12 @@ def dispersion_names() -> list[str]:
     from tether_env.dispersions import names
 
     return names()
+
+
+def _add_set(p) -> None:
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a scenario value in the file's units, e.g. --set model.kind=lumped "
+                        "(repeatable)")
 
 
 def _add_policy(p) -> None:

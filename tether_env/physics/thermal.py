@@ -123,14 +123,16 @@ def in_shadow(center, tp):
     -------
     bool
     """
+    return shadowed(center[0], center[1], center[2], tp)
+
+
+@njit(cache=True, inline="always")
+def shadowed(cx, cy, cz, tp):
+    """:func:`in_shadow` on scalars: behind the planet along the sun direction and within one
+    planet radius of the sun-planet axis (``|c|^2 - (c . s)^2 < R^2``)."""
     sx, sy, sz = _sun_unit(tp)
-    proj = center[0] * sx + center[1] * sy + center[2] * sz
-    if proj >= 0.0:
-        return False
-    px = center[0] - proj * sx
-    py = center[1] - proj * sy
-    pz = center[2] - proj * sz
-    return px * px + py * py + pz * pz < tp.planet_radius_m * tp.planet_radius_m
+    proj = cx * sx + cy * sy + cz * sz
+    return proj < 0.0 and cx * cx + cy * cy + cz * cz - proj * proj < tp.planet_radius_m * tp.planet_radius_m
 
 
 @njit(cache=True)
@@ -159,9 +161,8 @@ def element_fluxes_scalar(cx, cy, cz, ax, ay, az, la, vx, vy, vz, rho, T, tp):
     # eq. (26): projected width d |sin beta| facing the parallel solar rays; none in the
     # cylindrical shadow (physics.md): behind the planet and within R of the sun-planet axis
     proj = cx * sx + cy * sy + cz * sz
-    shadow = proj < 0.0 and r2 - proj * proj < R * R
     solar = 0.0
-    if not shadow:
+    if not shadowed(cx, cy, cz, tp):
         solar = d * tp.solar_absorptivity * tp.solar_constant_W_m2 * _abs_sin(ax, ay, az, la, sx, sy, sz, 1.0)
 
     # eqs. (27)-(28): the planet as a blackbody at T_e seen by the whole circumference pi d
