@@ -1,29 +1,40 @@
 # Control benchmark: the default scenario of the Gymnasium environments (TetherAerocapture-v0,
-# TetherAerocaptureDumbbell-v0). A case where closed-loop reel control has something to win:
-#   * the passive tether (reel held) fails: it escapes (e_final 1.014 dumbbell, 1.0136 lumped);
-#   * a good open-loop reel schedule captures the nominal case into a bound orbit within the
-#     working tension limit (configs/schedules/ is not needed: the schedule is in tests/envs/
-#     test_benchmark_scenario.py, found by differential evolution on the dumbbell);
-#   * under the "nominal" dispersions (tether_env/dispersions.py; the density scale dominates) the
-#     same open-loop schedule fails often.
-# How it was chosen (numbers from the dumbbell model, thermal on, reproduced by the tests):
-#   1. physics.md: the paper tether (2.4 GPa x 1.70 mm^2 = 4.08 kN) cannot take the ~6 kN that the
-#      capture impulse needs, with or without reeling, so the strength is raised (not the diameter:
-#      a thicker tether drags more) to 5.0 GPa = 8.51 kN, with a working limit of 80 % = 6.81 kN.
-#   2. The approach eccentricity sets the entry corridor. From paper_calibrated (1.56925428,
-#      periapsis 3472.06 km) the passive e_final climbs 0.0265 per 1e-4 of eccentricity (about
-#      6 m of periapsis): 1.5692 captures (0.987), 1.56925 is marginal (1.0004), 1.5693 escapes
-#      (1.014), 1.5694 escapes (1.040). The best open-loop rate schedule (10 knots every 50 s,
-#      +-20 m/s, differential evolution) lowers e_final by about 0.035-0.04 at most: at 1.5695 it
-#      still escapes (1.022); at 1.5693 it reaches 0.979 (apoapsis 3.3e5 km, inside Mars's sphere
-#      of influence 5.77e5 km) at 6.81 kN, right on the working limit. So 1.5693.
-#   3. Under dispersions the passive e_final moves by about 0.0033 per percent of density (the
-#      lognormal sigma 0.15 gives sigma_e ~ 0.05), more than the open-loop margin 0.009 to the bound
-#      limit (e ~ 0.988): thin atmospheres escape, dense ones overload the tether.
-#   4. thermal on with xi = 1e-5 (the thermo-elastic case of paper_thermal); the lumped passive
-#      pass peaks at ~1420 K, so a working limit of 1500 K binds for schedules that dip deeper.
-#   5. 20 beads instead of the paper's 30: e_final within 1.3e-3, peak tension within 0.2 % and
-#      peak temperature within 10 K of 30 beads (passive), at about half the cost per step.
+# lumped model; TetherAerocaptureDumbbell-v0). A case where closed-loop reel control has something
+# to win. Numbers from the environment (lumped, ctrl_dt_s 1 s; tests/envs/test_benchmark_scenario.py):
+#   * the passive tether (reel held) escapes: e_final 1.0053 (dumbbell 1.0015);
+#   * the open-loop reel schedule tether_env.envs.open_loop.CONTROL_BENCHMARK_SCHEDULE captures the
+#     nominal case into a bound orbit within every working limit: e_final 0.9849, apoapsis 4.55e5 km
+#     (inside Mars's sphere of influence, 5.77e5 km), peak tension 6.59 kN (limit 6.81), peak
+#     temperature 1443 K (limit 1500), no constraint cost, return 11.0;
+#   * under dispersions="nominal", on the first 100 evaluation seeds (tether_env.envs.EVAL_SEEDS),
+#     the same schedule captures into a bound orbit without snapping on 47 (escaped 33, snapped 9,
+#     captured but not bound 11) and stays within all working limits on 10; the passive tether
+#     succeeds on 35 (15 within limits). The dumbbell: schedule 56 (1), passive 40 (26).
+# How it was chosen:
+#   1. Strength. physics.md: the paper tether (2.4 GPa x 1.70 mm^2 = 4.08 kN) cannot carry the
+#      ~6 kN that the capture impulse needs, with or without reeling, so the strength is raised (not
+#      the diameter: a thicker tether drags more) to 5.0 GPa = 8.51 kN, working limit 80 % = 6.81 kN.
+#      The passive pass peaks at 6.14 kN: the limit leaves some, not much, room for more braking.
+#   2. Entry corridor. The passive e_final climbs ~0.026 per 1e-4 of approach eccentricity (~6 m of
+#      periapsis radius). Differential evolution over 10-knot reel-speed schedules (+-20 m/s) lowers
+#      e_final by ~0.02 at most within the working limits: at eccentricity 1.5693 the best reaches
+#      0.9933 (not bound); at paper_calibrated's 1.56925428 it reaches 0.985 (bound, e < ~0.988).
+#      So the approach is paper_calibrated's: passive escapes, a good schedule captures, narrowly.
+#   3. Dispersions (tether_env/dispersions.py, "nominal"): the passive e_final moves ~0.0033 per
+#      percent of density, and the density's lognormal sigma 0.15 gives sigma_e ~ 0.05, far more
+#      than the schedule's margin: thin atmospheres escape, dense ones overload or snap the tether.
+#      A closed-loop reel that senses the deceleration (tension) can pay out or reel in to adapt.
+#   4. Thermal model on with xi = 1e-5 (paper_thermal's thermo-elastic case). The lumped pass peaks
+#      at ~1430 K (the hottest element; the dumbbell's mean is ~1120 K), so a working limit of
+#      1500 K binds for schedules that dip the probe deeper.
+#   5. 20 beads instead of the paper's 30: passive e_final 1.0053 vs 1.0040, peak tension 6143 vs
+#      6152 N, peak temperature 1427 vs 1436 K, at about half the cost per step.
+#   6. Step: the project default (integrator.step_fraction 0.75, capped at max_dt_s 0.1 s: 10 RK4
+#      substeps per 1 s control step) gets e_final to 1e-6, but the tension peaks, which the
+#      constraint is about, come out low by the numerical damping of the highest axial modes: for
+#      the shipped schedule 6588 N against 6685 N converged (step_fraction 0.125; 0.25: 6620 N),
+#      for a harsher one 3 %. The shipped schedule stays 1.8 % below the limit even converged; for
+#      final evaluations of a policy near the limit, fly overrides={"integrator.step_fraction": 0.125}.
 base: paper_calibrated.yaml
 name: control_benchmark
 tether:
@@ -38,14 +49,12 @@ deployer:
   max_acceleration_m_s2: 0.5       # keeps reel steps from ringing the ~30 s longitudinal mode
 model:
   kind: lumped                     # the environment id sets the model (lumped or dumbbell)
-  n_masses: 20                     # paper: 30 (see point 5 above)
+  n_masses: 20                     # paper: 30 (see 5.)
 mission:
   target_apoapsis_km: null         # any orbit bound inside the sphere of influence
   tension_limit_fraction: 0.8      # working tension limit 6.81 kN (the tether snaps at 8.51 kN)
   temperature_limit_K: 1500.0      # working limit; the tether melts at 2800 K
   slack_tension_N: 1.0
-integrator:
-  step_fraction: 0.5               # of the RK4 stability limit (paper files: 0.25); e_final within 3e-7
 run:
   output_dt_s: 1.0                 # the environment's default control step
   max_time_s: 1200.0               # the pass is over (back at the initial radius) by ~600 s

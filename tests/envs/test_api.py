@@ -162,3 +162,37 @@ def test_rgb_array_rendering():
     assert frame.shape[0] >= 300 and frame.shape[1] >= 400
     assert frame.std() > 10  # something is drawn
     env.close()
+
+
+def test_docstring_dispersion_table_matches_the_dispersion_sets():
+    from tether_env.dispersions import DISPERSIONS
+
+    doc = TetherAerocaptureEnv.__doc__
+    fmt = {"lognormal": "sigma of ln {:g}", "normal_abs": "sigma {:g}", "normal_rel": "sigma {:g} %",
+           "uniform_abs": "+-{:g}"}
+    for key, kind, par in DISPERSIONS["nominal"]:
+        row = next(line for line in doc.splitlines() if key in line and line.strip().startswith("|"))
+        assert fmt[kind].format(par * 100 if kind == "normal_rel" else par) in row, (key, row)
+
+
+def test_model_interface_fallback_gives_the_same_episode(monkeypatch):
+    """Without the measurement and advance kernels (a model they do not fit), the environment falls
+    back to the model interface (``advance``, ``cm_state``, ``diagnostics``): the same episode."""
+    from tether_env.envs import kernels
+
+    kw = dict(model="dumbbell", dispersions="nominal", overrides={"run.max_time_s": 40.0})
+    fast = TetherAerocaptureEnv(**kw)
+    monkeypatch.setattr(kernels, "measure_spec", lambda model: None)
+    monkeypatch.setattr(kernels, "advance_spec", lambda model: None)
+    slow = TetherAerocaptureEnv(**kw)
+    o1, _ = fast.reset(seed=8)
+    o2, _ = slow.reset(seed=8)
+    assert slow._batch._meas[0] is None and slow._batch._adv[0] is None
+    np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-6)
+    for k in range(40):
+        a = np.array([0.5 * np.sin(0.1 * k)], dtype=np.float32)
+        o1, r1, t1, u1, i1 = fast.step(a)
+        o2, r2, t2, u2, i2 = slow.step(a)
+        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-6)
+        assert r1 == pytest.approx(r2, abs=1e-9) and (t1, u1) == (t2, u2)
+        assert i1["tension_max_N"] == pytest.approx(i2["tension_max_N"], rel=1e-12)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from envtest_helpers import lumped_reel_ready
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -19,7 +20,7 @@ BAD_OVERRIDES = [{"tether.length_km": -1.0}, {"nope.key": 1}, {"run.max_time_s":
                  {"approach.initial_radius_km": 100.0}, {"mission.temperature_limit_K": 5000.0}, "run.max_time_s=3"]
 
 GOOD = {
-    "model": st.sampled_from(["dumbbell", "rigid"]),
+    "model": st.sampled_from(["dumbbell", "rigid"] + (["lumped"] if lumped_reel_ready() else [])),
     "action_mode": st.sampled_from(["rate", "tension"]),
     "ctrl_dt_s": st.one_of(st.none(), st.floats(0.5, 25.0)),
     "dispersions": st.sampled_from(["none", "nominal"]),

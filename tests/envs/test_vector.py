@@ -123,3 +123,26 @@ def test_sb3_learns_a_few_steps_on_the_adapter():
     model = PPO("MlpPolicy", venv, n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu")
     model.learn(total_timesteps=64)
     assert model.num_timesteps >= 64
+
+
+def test_thread_tuner_picks_the_faster_thread_count_and_keeps_exploring():
+    from tether_env.envs.core import ThreadTuner
+
+    tuner = ThreadTuner(explore_every=10)
+    tuner.candidates = [1, 2]
+    tuner.avg = {1: None, 2: None}
+    cost = {1: 1.0, 2: 3.0}  # a busy machine: one thread is faster
+    picks = []
+    for _ in range(60):
+        c = tuner.choose()
+        tuner.record(c, cost[c])
+        picks.append(c)
+    assert picks[10:].count(1) >= 0.85 * len(picks[10:])
+    assert picks[10:].count(2) >= 3  # still tries the other every explore_every steps
+    cost = {1: 1.0, 2: 0.4}  # the machine frees up: back to two threads
+    picks = []
+    for _ in range(120):
+        c = tuner.choose()
+        tuner.record(c, cost[c])
+        picks.append(c)
+    assert picks[-40:].count(2) >= 0.85 * 40

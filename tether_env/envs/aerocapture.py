@@ -148,7 +148,7 @@ class TetherAerocaptureEnv(gym.Env):
     | tether.alphadot0_rad_s | normal, sigma 1 % |
     | probe.drag_coefficient, orbiter.drag_coefficient, tether.drag_coefficient | normal, sigma 5 % each |
     | thermal.emissivity | uniform, +-0.05 |
-    | thermal.expansion_coefficient_per_K | normal, sigma 1e-6 / K |
+    | thermal.expansion_coefficient_per_K | normal, sigma 1e-06 / K |
 
     ``dispersions="none"`` flies the scenario as written. Evaluate on :data:`EVAL_SEEDS` (seeds from
     1e9 up); train on seeds below :data:`EVAL_SEED_BASE`.
@@ -170,6 +170,23 @@ class TetherAerocaptureEnv(gym.Env):
     With ``enforce_limits=False``, 3 and 4 only cost and penalise (the paper studies' convention).
     It is **truncated** (``outcome "time_limit"``) only when ``run.max_time_s`` is reached.
     Limits are checked at the control steps. Stepping a finished episode raises ``RuntimeError``.
+
+    ## Info
+    Every step: ``outcome`` (None while running), ``success`` (a capture into the bound orbit or the
+    target band), ``t_s``, ``command`` (m/s or N), ``action_clipped``, the ``reward_<term>`` and
+    ``cost``/``cost_<term>`` entries, and SI read-outs ``eccentricity``, ``apoapsis_m`` (inf while
+    unbound), ``periapsis_m``, ``specific_energy_J_kg``, ``cm_altitude_m``, ``probe_altitude_m``,
+    ``tension_max_N``, ``tension_reel_N``, ``deployed_length_m``, ``reel_speed_m_s``,
+    ``temperature_max_K`` (None without the thermal model). At reset: ``dispersion`` (the drawn
+    values), ``scenario`` and the read-outs. :meth:`measurements` gives the SI measurements keyed
+    as :data:`tether_env.policies.MEASUREMENTS`.
+
+    ## Vectorised use
+    ``gymnasium.make_vec(id, num_envs=n)`` builds the native vector environment
+    (:class:`~tether_env.envs.vector.TetherAerocaptureVectorEnv`: one ``prange`` kernel call per
+    step for all lanes, ``AutoresetMode.NEXT_STEP``, lane i equal to this environment reset with
+    seed ``seed + i``); :class:`tether_env.envs.sb3.TetherAerocaptureSB3VecEnv` is the same for
+    stable-baselines3.
 
     ## Arguments
     ``gymnasium.make("TetherAerocapture-v0", **kwargs)`` (``"tether_env:..."`` imports the package):

@@ -3,33 +3,34 @@
 :class:`EnvConfig` resolves the environment's arguments once (scenario, model, control step, limits,
 reward weights). :class:`Batch` holds ``n`` lanes (episodes) and steps them: the single environment
 is a batch of one lane, the vector environment a batch of ``num_envs``. Per lane, the physics goes
-through the model (``set_command``, ``advance`` or the model's own ``advance_kernel`` batched over
-lanes, and the measurement kernels of :mod:`tether_env.envs.kernels`); observation, reward, costs
-and termination are elementwise array arithmetic over the lanes, identical for one lane or many, so
-lane ``i`` of the vector environment is bit-for-bit the single environment seeded the same way.
+through the model (``set_command``, then the model's own ``advance_kernel``, called directly for one
+lane or over all lanes in one ``prange`` call), the measurements through the kernels of
+:mod:`tether_env.envs.kernels`, and termination, reward, costs and observation through
+:func:`tether_env.envs.kernels.post_lanes`. One lane or many run the same compiled code on the same
+numbers, so lane ``i`` of the vector environment is bit for bit the single environment seeded the
+same way.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from tether_env import dispersions as disp
 from tether_env.envs import kernels as K
-from tether_env.envs.kernels import IMPACT, MELTED, NUMERICAL_FAILURE, RUNNING, SNAPPED
 from tether_env.physics import deployer as dep
 from tether_env.scenario import Scenario, ScenarioError, load_scenario
 from tether_env.simulate import make_model
 
-# --- outcomes (codes in tether_env.envs.kernels) ----------------------------------------------------
-
-#: ``info["outcome"]`` by code (None while the episode runs)
+#: ``info["outcome"]`` by outcome code (:data:`tether_env.envs.kernels.RUNNING` ...; None while the
+#: episode runs)
 OUTCOME_NAMES = (None, "captured", "escaped", "tether_snapped", "tether_melted", "impact",
                  "numerical_failure", "time_limit")
-FAILURES = (SNAPPED, MELTED, IMPACT, NUMERICAL_FAILURE)
 
 #: reward terms, in the order they are summed (``reward == sum(info["reward_" + k] for k in ...)``)
 REWARD_TERMS = ("capture", "failure", "shaping", "tension", "temperature", "slack")
@@ -266,6 +267,47 @@ def kernel_constants(cfg: EnvConfig):
     return prm, cols, off, scale
 
 
+class ThreadTuner:
+    """The number of threads for the batched step. A parallel region waits for its slowest thread,
+    so on a machine whose cores other processes keep busy fewer threads can be faster than all of
+    numba's. Keeps a moving average of the wall time per lane-step for each candidate (1, 2, 4, ...,
+    ``numba.get_num_threads()``), uses the fastest and tries another every ``explore_every`` steps.
+    (Results do not depend on the choice: lanes are independent.)"""
+
+    def __init__(self, explore_every: int = 50):
+        nmax = max(1, numba.get_num_threads())
+        cands = {nmax}
+        c = 1
+        while c < nmax:
+            cands.add(c)
+            c *= 2
+        self.candidates = sorted(cands)
+        self.avg: dict[int, float | None] = {c: None for c in self.candidates}
+        self.explore_every = explore_every
+        self._calls = 0
+        self._turn = 0
+
+    def choose(self) -> int:
+        self._calls += 1
+        if self._calls <= 2:  # the first call compiles: do not time it against the others
+            return self.candidates[-1]
+        for c in self.candidates:
+            if self.avg[c] is None:
+                return c
+        best = min(self.candidates, key=lambda c: self.avg[c])
+        if len(self.candidates) > 1 and self._calls % self.explore_every == 0:
+            others = [c for c in self.candidates if c != best]
+            self._turn = (self._turn + 1) % len(others)
+            return others[self._turn]
+        return best
+
+    def record(self, threads: int, seconds_per_lane: float) -> None:
+        if self._calls <= 2:
+            return
+        a = self.avg[threads]
+        self.avg[threads] = seconds_per_lane if a is None else 0.8 * a + 0.2 * seconds_per_lane
+
+
 class Batch:
     """``n`` lanes of the environment (see the module docstring).
 
@@ -308,6 +350,7 @@ class Batch:
         self._adv_list = None
         self._meas_list = None
         self._status = np.zeros(n, dtype=np.int64)
+        self._tuner = ThreadTuner()
 
     # --- lanes ---------------------------------------------------------------------------------
     def _install(self, i: int, model) -> None:
@@ -363,6 +406,9 @@ class Batch:
             else:
                 model = make_model(scn)
                 model.check_dt(cfg.sim_dt_s)
+                if model.initial_state().shape[0] != self.Y.shape[1]:
+                    raise ValueError("reset options['overrides']: the state size may not change within an "
+                                     "environment (model.n_masses, deployer.total_length_km, ...)")
             self._install(i, model)
         self.dispersion[i] = {k: float(v) for k, v in values.items()}
         self.Y[i] = self._y0[i]
@@ -371,7 +417,7 @@ class Batch:
         self.passed[i] = False
         self.t_exit[i] = np.nan
         self.done[i] = False
-        self.outcome[i] = RUNNING
+        self.outcome[i] = K.RUNNING
         self.command[i] = 0.0
         self._measure_one(i, self.M)
         r_p = scn.approach.semi_major_axis_m * (1.0 - scn.approach.eccentricity)
@@ -405,8 +451,14 @@ class Batch:
             out[i] = np.nan
 
     def _advance_one(self, i: int) -> bool:
+        """One control step of lane ``i``: the model's own ``advance_kernel`` with the model's own
+        arguments (what ``model.advance`` calls, without re-checking the step, checked at reset), or
+        ``model.advance`` where no kernel is known."""
         cfg = self.cfg
+        spec = self._adv[i]
         try:
+            if spec is not None:
+                return spec[0](self.Y[i], cfg.sim_dt_s, cfg.n_substeps, *spec[1]) == 0
             return bool(self.models[i].advance(self.Y[i], float(self.k[i] * cfg.ctrl_dt_s), cfg.sim_dt_s,
                                                cfg.n_substeps))
         except (ArithmeticError, ValueError):
@@ -431,20 +483,23 @@ class Batch:
             y_prev = self.Y[idx].copy()
             status = self._status
             status[:] = 0
+            threads = self._tuner.choose()
+            prev = numba.get_num_threads()
+            t0 = time.perf_counter()
             try:
-                K.advance_lanes(self._adv[idx[0]][0], self.Y, cfg.sim_dt_s, cfg.n_substeps, self._adv_list,
-                                active, status)
+                numba.set_num_threads(threads)
+                with numba.parallel_chunksize(1):
+                    K.step_lanes(self._adv[idx[0]][0], self._meas[idx[0]][0], self.Y, self._M_new, cfg.sim_dt_s,
+                                 cfg.n_substeps, self._adv_list, self._meas_list, active, status)
+                self._tuner.record(threads, (time.perf_counter() - t0) / len(idx))
             except (ArithmeticError, ValueError):  # a lane raised: redo the step lane by lane
                 self.Y[idx] = y_prev
                 ok = self._step_lanes(idx)
             else:
                 ok = status == 0
                 self.k[idx] += 1
-                try:
-                    K.measure_lanes(self._meas[idx[0]][0], self._M_new, self.Y, self._meas_list, active)
-                except (ArithmeticError, ValueError):
-                    for i in idx:
-                        self._measure_one(i, self._M_new)
+            finally:
+                numba.set_num_threads(prev)
         else:
             ok = self._step_lanes(idx)
         return self._post(idx, ok[idx], clipped[idx])

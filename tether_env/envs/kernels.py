@@ -8,8 +8,9 @@ end_tensions`, :func:`tether_env.physics.lumped.rhs_kernel`) and the orbit utili
 (centre of mass, altitudes, maxima). The batched wrappers call the models' own ``advance_kernel``.
 
 One kernel serves the single environment (called directly, one system) and the vector environment
-(called per lane inside :func:`measure_lanes` / :func:`advance_lanes`), so a lane is bit-for-bit the
-single environment seeded the same way.
+(called per lane inside :func:`step_lanes`), so a lane is bit for bit the single environment seeded
+the same way. :func:`post_lanes` does the episode's book-keeping (termination, reward terms, costs,
+observation) for one lane or many with the same compiled code.
 
 These functions are compiled per process (``cache=False``): numba's on-disk cache only checks the
 file a function is defined in, so a cached wrapper would silently keep stale copies of physics
@@ -225,21 +226,17 @@ def measure_lumped(out, y, p, atm, tp, dp, cmd, plane_p, plane_q, mu, r_planet, 
 
 
 @njit(cache=False, parallel=True)
-def advance_lanes(kernel, ys, dt, n_steps, args, active, status):
-    """``kernel(ys[i], dt, n_steps, *args[i])`` for every active lane in parallel; ``status[i]``
-    1 where the lane's state went non-finite (the kernel then leaves its last finite state)."""
+def step_lanes(advance, measure, ys, out, dt, n_steps, adv_args, meas_args, active, status):
+    """For every active lane in parallel: ``advance(ys[i], dt, n_steps, *adv_args[i])`` (the model's
+    own ``advance_kernel``; ``status[i]`` 1 where the state went non-finite, the kernel then leaves
+    the last finite state), then ``measure(out[i], ys[i], *meas_args[i])``. One parallel region per
+    control step; run it under ``numba.parallel_chunksize(1)`` so that lanes are handed out one at
+    a time (a thread descheduled on a busy machine does not hold the others up)."""
     for i in prange(ys.shape[0]):
         if active[i]:
-            # np.int64(i): the prange index is unsigned; a typed List wants a signed index
-            status[i] = 1 if kernel(ys[i], dt, n_steps, *args[np.int64(i)]) != 0 else 0
-
-
-@njit(cache=False, parallel=True)
-def measure_lanes(kernel, out, ys, args, active):
-    """``kernel(out[i], ys[i], *args[i])`` for every active lane in parallel."""
-    for i in prange(ys.shape[0]):
-        if active[i]:
-            kernel(out[i], ys[i], *args[np.int64(i)])
+            j = np.int64(i)  # the prange index is unsigned; a typed List wants a signed index
+            status[i] = 1 if advance(ys[i], dt, n_steps, *adv_args[j]) != 0 else 0
+            measure(out[i], ys[i], *meas_args[j])
 
 
 # --- how each model is measured and advanced -----------------------------------------------------

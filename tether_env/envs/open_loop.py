@@ -3,10 +3,12 @@
 :data:`CONTROL_BENCHMARK_SCHEDULE` is the reel-speed schedule found for
 ``configs/scenarios/control_benchmark.yaml`` by differential evolution (scipy, 10 knots every 50 s,
 each in [-20, 20] m/s, 40 generations of 80, minimising the final eccentricity of the lumped model
-plus a penalty above the working tension limit): pay out, reel in before the pass (which spins the
-tether up and shifts the probe's dip), pay out through the drag pulse (the probe goes deeper while
-it is there), reel in after it. Speeds are linear between knots and
-held after the last one; the reel servo applies its own acceleration limit.
+plus penalties above 97 % of the working tension limit and above the working temperature limit):
+pay out, reel in before the pass (which spins the tether up and shifts the probe's dip), pay out
+through the drag pulse (the probe goes deeper while it is there), reel in after it. Speeds are
+linear between knots and held after the last one; the reel servo applies its own acceleration
+limit. On the nominal case (lumped) it captures with e = 0.9849 (apoapsis 4.6e5 km) at a peak
+tension of 6.59 kN (6.69 kN with a converged step; limit 6.81 kN) and 1443 K (limit 1500 K).
 """
 
 from __future__ import annotations
@@ -15,8 +17,8 @@ import numpy as np
 
 #: (time s, commanded reel speed m/s, + pays out)
 CONTROL_BENCHMARK_SCHEDULE = (
-    (0.0, 16.28), (50.0, -18.32), (100.0, -12.03), (150.0, 14.03), (200.0, 19.69), (250.0, 18.18),
-    (300.0, 16.6), (350.0, -16.84), (400.0, -18.35), (450.0, -5.21),
+    (0.0, 19.89), (50.0, -16.48), (100.0, -12.66), (150.0, 15.21), (200.0, 16.46), (250.0, 19.89),
+    (300.0, 16.19), (350.0, -4.84), (400.0, -4.28), (450.0, -14.99),
 )
 
 

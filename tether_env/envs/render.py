@@ -16,14 +16,12 @@ from tether_env.envs import kernels as K
 
 
 def tether_points(model, y: np.ndarray) -> np.ndarray:
-    """Inertial positions (k, 3) along the tether, probe first: the beads of the lumped model, the
-    two end bodies of a dumbbell (a straight tether)."""
+    """Inertial positions (k, 3) along the tether, probe first: the active beads of the lumped
+    model, the two end bodies of a dumbbell (a straight tether)."""
+    if hasattr(model, "bead_positions"):
+        return np.asarray(model.bead_positions(y))
     if model.kind == "lumped":
-        n = model.n_max if hasattr(model, "n_max") else model.n
-        n_active = n
-        if hasattr(model.p, "n_max"):  # the reel's variable bead count is stored after the reel state
-            n_active = int(y[7 * model.p.n_max + 2])
-        return y[:3 * n].reshape(n, 3)[:n_active]
+        return model._slices(y)[0]
     from tether_env.physics.dumbbell import body_positions
 
     return body_positions(y, model.p)
@@ -62,7 +60,6 @@ class Renderer:
         scn = model.scenario
         R = scn.planet.radius_m
         pts = np.asarray(tether_points(model, y), dtype=float)
-        masses_cm = pts.mean(axis=0)
         r_cm, v_cm = model.cm_state(y)
         self._track.append((float(r_cm[0]), float(r_cm[1])))
 
@@ -90,7 +87,7 @@ class Renderer:
         h = np.cross(r_cm, v_cm)
         e_n = h / np.linalg.norm(h)
         e_t = np.cross(e_n, e_r)
-        along = (pts - masses_cm) @ e_t / 1e3
+        along = (pts - r_cm) @ e_t / 1e3
         alt = (np.linalg.norm(pts, axis=1) - R) / 1e3
         top = max(float(alt.max()) + 10.0, 20.0)
         ax.axhspan(-5.0, 0.0, color="#c1440e", alpha=0.8)

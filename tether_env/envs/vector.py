@@ -4,10 +4,12 @@
 Each lane is an episode of :class:`~tether_env.envs.TetherAerocaptureEnv` with the same arguments:
 its own model (its own dispersions), its own random generator, seeded as Gymnasium's
 ``SyncVectorEnv`` seeds its sub-environments (``reset(seed=s)`` gives lane i the seed ``s + i``), so
-lane i equals a single environment reset with seed ``s + i``, bit for bit. The physics of all lanes
-advances in one ``prange`` call of the model's own ``advance_kernel``
-(:func:`tether_env.envs.kernels.advance_lanes`), the measurements in another; the rest is array
-arithmetic over lanes.
+lane i equals a single environment reset with seed ``s + i``, bit for bit. All lanes advance in one
+``prange`` call per step (:func:`tether_env.envs.kernels.step_lanes`: the model's own
+``advance_kernel`` and the measurement kernel, lane by lane on ``NUMBA_NUM_THREADS`` threads), and
+the episode book-keeping of all lanes is one more compiled call
+(:func:`tether_env.envs.kernels.post_lanes`). On a machine shared with other busy processes,
+``OMP_WAIT_POLICY=PASSIVE`` (numba's OpenMP threading layer) keeps idle threads from spinning.
 
 Autoreset follows ``AutoresetMode.NEXT_STEP`` (the default; Gymnasium's convention): the step after
 a lane terminated or truncated resets it, ignores its action and returns its reset observation with

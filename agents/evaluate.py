@@ -1,0 +1,259 @@
+"""Evaluate policies on the same fixed seeds and print one comparison table.
+
+    python -m agents.evaluate --policy passive open-loop-optimized npc ppo:agents/pretrained/ppo_rate_lumped \\
+        --scenario control_benchmark --dispersions nominal --episodes 200 [--model lumped] [--ctrl-dt 1]
+        [--workers N] [--json] [--out DIR]
+
+Episode k flies seed ``EVAL_SEED_BASE + k`` (:data:`tether_env.envs.EVAL_SEEDS` first, continued past
+its 100 entries), the same for every policy, so the comparison is paired. Episodes run in a process
+pool over the machine's cores; results are gathered in seed order, so the table is identical for any
+number of workers. Columns:
+
+- *within limits*: captured into a bound orbit with zero constraint cost (never above the working
+  tension or temperature limit, never slack, checked at every control step), with its 95 % Wilson
+  interval; *captured*: bound orbit (``info["success"]``);
+- *apoapsis*: the apoapsis error relative to ``mission.target_apoapsis_km`` when set, else the
+  apoapsis itself (km), median and 95th percentile over the captured episodes;
+- *T/strength p95*, *temp p95*: 95th percentile of the peak tension over the breaking strength and
+  of the peak temperature (K);
+- *failures*: count by outcome (``escaped``, ``tether_snapped``, ...), ``apoapsis_beyond_soi`` for
+  e < 1 with the apoapsis outside the sphere of influence, and ``over_limits`` for captures that
+  crossed a working limit.
+
+``--json`` prints the summary (and per-episode rows) as JSON instead; ``--out DIR`` writes
+``results.json``, ``table.md`` and the plots ``distributions.png`` and ``trajectories.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from tether_env.envs.aerocapture import EVAL_SEED_BASE, EVAL_SEEDS
+
+N_TRAJECTORIES = 3  # example trajectories recorded per policy (the first seeds)
+
+
+def eval_seeds(n: int) -> list[int]:
+    """The first ``n`` evaluation seeds (EVAL_SEEDS, then continued from EVAL_SEED_BASE + 100)."""
+    if n <= len(EVAL_SEEDS):
+        return list(EVAL_SEEDS[:n])
+    return list(EVAL_SEEDS) + list(range(EVAL_SEED_BASE + len(EVAL_SEEDS), EVAL_SEED_BASE + n))
+
+
+def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k/n (95 % by default)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    d = 1.0 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return (max(0.0, c - h), min(1.0, c + h))
+
+
+_CACHE: dict = {}
+
+
+def _worker(task: tuple) -> list[dict]:
+    """Fly ``policy`` on ``seeds`` (one process; env and policy cached per process)."""
+    policy_name, seeds, scenario, dispersions, model, ctrl_dt, record = task
+    from agents.policies import make_policy, run_episode
+    from tether_env.envs.aerocapture import TetherAerocaptureEnv
+
+    key = (policy_name, scenario, dispersions, model, ctrl_dt)
+    if key not in _CACHE:
+        pol = make_policy(policy_name)
+        env = TetherAerocaptureEnv(scenario=scenario, model=model, action_mode=pol.mode, ctrl_dt_s=ctrl_dt,
+                                   dispersions=dispersions)
+        _CACHE[key] = (pol, env)
+    pol, env = _CACHE[key]
+    rows = []
+    for seed in seeds:
+        t0 = time.perf_counter()
+        r = run_episode(env, pol, seed=seed, record=record)
+        scn = env.unwrapped.cfg.scenario
+        row = {"policy": policy_name, "seed": int(seed), "outcome": r["outcome"], "captured": bool(r["success"]),
+               "within_limits": bool(r["within_limits"]), "eccentricity": float(r["eccentricity"]),
+               "apoapsis_km": float(r["apoapsis_m"]) * 1e-3 if r["success"] and math.isfinite(r["apoapsis_m"]) else None,
+               "peak_tension_over_strength": float(r["max_tension_N"]) / scn.tether.strength_N,
+               "peak_temperature_K": r["max_temperature_K"], "total_cost_s": float(r["total_cost"]),
+               "return": float(r["return"]), "wall_s": time.perf_counter() - t0}
+        if record:
+            row["trajectory"] = {k: v.tolist() for k, v in r["trajectory"].items()}
+        rows.append(row)
+    return rows
+
+
+def summarize(rows: list[dict], target_km: float | None) -> dict:
+    n = len(rows)
+    k_in = sum(r["within_limits"] for r in rows)
+    k_cap = sum(r["captured"] for r in rows)
+    apo = np.array([r["apoapsis_km"] for r in rows if r["apoapsis_km"] is not None], dtype=float)
+    if target_km is not None:
+        apo = np.abs(apo - target_km)
+    tens = np.array([r["peak_tension_over_strength"] for r in rows])
+    temps = np.array([r["peak_temperature_K"] for r in rows if r["peak_temperature_K"] is not None], dtype=float)
+    fails: dict[str, int] = {}
+    for r in rows:
+        if not r["captured"]:
+            # outcome "captured" without success: e < 1 but the apoapsis beyond the sphere of influence
+            name = "apoapsis_beyond_soi" if r["outcome"] == "captured" else r["outcome"]
+            fails[name] = fails.get(name, 0) + 1
+        elif not r["within_limits"]:
+            fails["over_limits"] = fails.get("over_limits", 0) + 1
+    return {"episodes": n, "within_limits": k_in, "within_limits_rate": k_in / n if n else 0.0,
+            "within_limits_ci95": wilson(k_in, n), "captured": k_cap, "capture_rate": k_cap / n if n else 0.0,
+            "apoapsis_kind": "error_km" if target_km is not None else "apoapsis_km",
+            "apoapsis_median_km": float(np.median(apo)) if apo.size else None,
+            "apoapsis_p95_km": float(np.percentile(apo, 95)) if apo.size else None,
+            "peak_tension_over_strength_p95": float(np.percentile(tens, 95)) if n else None,
+            "peak_temperature_p95_K": float(np.percentile(temps, 95)) if temps.size else None,
+            "failures": dict(sorted(fails.items())),
+            "wall_s_per_episode": float(np.mean([r["wall_s"] for r in rows])) if n else None}
+
+
+def table(summaries: dict[str, dict], target_km: float | None) -> str:
+    apo = "apoapsis err (km) med / p95" if target_km is not None else "apoapsis (km) med / p95"
+    head = ["policy", "N", "within limits [95% CI]", "captured", apo, "T/strength p95", "temp p95 (K)", "failures"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name, s in summaries.items():
+        lo, hi = s["within_limits_ci95"]
+        a = ("-" if s["apoapsis_median_km"] is None else f"{s['apoapsis_median_km']:.3g} / {s['apoapsis_p95_km']:.3g}")
+        temp = "-" if s["peak_temperature_p95_K"] is None else f"{s['peak_temperature_p95_K']:.0f}"
+        fails = ", ".join(f"{k} {v}" for k, v in s["failures"].items()) or "none"
+        lines.append(f"| {name} | {s['episodes']} | {s['within_limits_rate']:.3f} [{lo:.3f}, {hi:.3f}] | "
+                     f"{s['capture_rate']:.3f} | {a} | {s['peak_tension_over_strength_p95']:.3f} | {temp} | {fails} |")
+    return "\n".join(lines)
+
+
+def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersions: str = "nominal",
+             episodes: int = 100, model: str = "lumped", ctrl_dt: float | None = None, workers: int | None = None,
+             record: bool = False) -> dict:
+    """Run every policy on the same seeds; returns {"summaries", "rows", "seeds", ...}."""
+    from tether_env.envs.core import build_config
+
+    seeds = eval_seeds(episodes)
+    workers = workers or os.cpu_count() or 1
+    n_chunks = max(1, min(len(seeds), 4 * workers))
+    chunks = [seeds[i::n_chunks] for i in range(n_chunks)]  # interleaved: balanced over seeds
+    tasks = []
+    for p in policies:
+        for _j, c in enumerate(chunks):
+            if c:
+                tasks.append((p, c, scenario, dispersions, model, ctrl_dt, False))
+        if record:
+            tasks.append((p, seeds[:N_TRAJECTORIES], scenario, dispersions, model, ctrl_dt, True))
+    t0 = time.perf_counter()
+    if workers == 1:
+        results = [_worker(t) for t in tasks]
+    else:
+        import multiprocessing as mp
+
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as ex:
+            results = list(ex.map(_worker, tasks))
+    wall = time.perf_counter() - t0
+    rows: dict[str, list] = {p: [] for p in policies}
+    trajectories: dict[str, list] = {p: [] for p in policies}
+    for task, res in zip(tasks, results, strict=False):
+        if task[-1]:
+            trajectories[task[0]] = res
+        else:
+            rows[task[0]].extend(res)
+    for p in policies:
+        rows[p].sort(key=lambda r: r["seed"])
+    target = build_config(scenario=scenario, model=model).target_apoapsis_m
+    target_km = None if target is None else target * 1e-3
+    summaries = {p: summarize(rows[p], target_km) for p in policies}
+    return {"scenario": scenario, "dispersions": dispersions, "model": model, "ctrl_dt_s": ctrl_dt,
+            "seeds": [seeds[0], seeds[-1]], "episodes": len(seeds), "workers": workers, "wall_s": wall,
+            "target_apoapsis_km": target_km, "summaries": summaries, "rows": rows, "trajectories": trajectories}
+
+
+def plot(result: dict, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pols = list(result["rows"])
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    for p in pols:
+        rows = result["rows"][p]
+        e = [r["eccentricity"] for r in rows if math.isfinite(r["eccentricity"])]
+        axes[0].hist(e, bins=30, histtype="step", label=p)
+        axes[1].hist([r["peak_tension_over_strength"] for r in rows], bins=30, histtype="step", label=p)
+        axes[2].hist([r["peak_temperature_K"] for r in rows if r["peak_temperature_K"] is not None], bins=30,
+                     histtype="step", label=p)
+    axes[0].axvline(1.0, color="k", lw=0.8)
+    axes[0].set_xlabel("final eccentricity")
+    axes[1].set_xlabel("peak tension / strength")
+    axes[2].set_xlabel("peak temperature (K)")
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"{result['scenario']}, {result['dispersions']} dispersions, {result['episodes']} seeds")
+    fig.tight_layout()
+    fig.savefig(out / "distributions.png", dpi=100)
+    plt.close(fig)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    for i, p in enumerate(pols):
+        for j, r in enumerate(result["trajectories"].get(p, [])):
+            tr = r["trajectory"]
+            kw = {"color": f"C{i}", "alpha": 1.0 - 0.3 * j, "label": p if j == 0 else None}
+            axes[0].plot(tr["t_s"], np.array(tr["probe_altitude_m"]) * 1e-3, **kw)
+            axes[1].plot(tr["t_s"], tr["reel_speed_m_s"], **kw)
+            axes[2].plot(tr["t_s"], np.array(tr["tension_reel_N"]) * 1e-3, **kw)
+    axes[0].set_ylabel("probe altitude (km)")
+    axes[1].set_ylabel("reel speed (m/s)")
+    axes[2].set_ylabel("tension at reel (kN)")
+    axes[2].set_xlabel("time (s)")
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"example trajectories (seeds {result['seeds'][0]} ...)")
+    fig.tight_layout()
+    fig.savefig(out / "trajectories.png", dpi=100)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m agents.evaluate", description=__doc__.splitlines()[0])
+    ap.add_argument("--policy", nargs="+", required=True,
+                    help="passive | schedule:<yaml> | open-loop-optimized | tension-setpoint | npc | ppo:<run dir>")
+    ap.add_argument("--scenario", default="control_benchmark")
+    ap.add_argument("--dispersions", default="nominal", choices=("none", "nominal"))
+    ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--model", default="lumped", choices=("lumped", "dumbbell"), help="the environment's model")
+    ap.add_argument("--ctrl-dt", type=float, default=None, help="control step, s (default: the scenario's)")
+    ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    ap.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    ap.add_argument("--out", default=None, help="directory for results.json, table.md and plots")
+    args = ap.parse_args(argv)
+    res = evaluate(args.policy, args.scenario, args.dispersions, args.episodes, args.model, args.ctrl_dt,
+                   args.workers, record=args.out is not None)
+    tab = table(res["summaries"], res["target_apoapsis_km"])
+    header = (f"{res['scenario']}, {res['dispersions']} dispersions, {res['model']} model, seeds "
+              f"{res['seeds'][0]}..{res['seeds'][1]} ({res['episodes']}), {res['workers']} workers, "
+              f"{res['wall_s']:.0f} s wall")
+    if args.json:
+        print(json.dumps({k: v for k, v in res.items() if k != "trajectories"}, indent=1))
+    else:
+        print(header)
+        print(tab)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "results.json").write_text(json.dumps(res, indent=1) + "\n")
+        (out / "table.md").write_text(header + "\n\n" + tab + "\n")
+        plot(res, out)
+        print(f"wrote {out}/results.json, table.md, distributions.png, trajectories.png", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

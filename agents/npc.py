@@ -1,0 +1,230 @@
+"""``npc``: a numerical predictor-corrector for the reel (rate mode), the aerocapture guidance
+engineer's closed-loop baseline.
+
+At each decision (every ``decision_dt_s``, 20 s by default) the **predictor** flies the fast 2-D
+dumbbell (:class:`tether_env.physics.dumbbell.DumbbellModel`, RK4 at ``pred_dt_s``) from the
+current estimated state to the end of the drag pulse with the reel command ``base(t) + u``: the
+open-loop-optimized schedule (``configs/policies/open_loop_optimized.yaml``) plus a constant bias
+``u`` held to the end, and returns the exit eccentricity and the peak tension. (A plain constant
+speed is a poor parameterisation here: the good open-loop profile pays out, reels in, pays out
+through the pulse and reels in, and NPC with constant u escapes even on the nominal case.) The
+**corrector** picks the bias in ``[-bias_range, +bias_range]`` that drives the predicted exit
+eccentricity to ``e_target`` while keeping the predicted peak tension under ``tension_margin`` x the
+working limit (a tension limiter on the measured tension backs it up, see :meth:`NPC.command`): it
+minimises::
+
+    J(u) = max(e(u) - e_target, 0) / 0.01 + max(T(u) / (margin T_work) - 1, 0) / 0.02
+
+on a coarse grid of ``n_grid`` speeds, then refines by bisection of the bracketing interval around the
+best grid point (``n_refine`` steps); when the constraint is inactive this is the secant/bisection
+root-finding of e(u) = e_target in the classic NPC. Each prediction is one numba call per second of
+flight (~10 ms), so a decision costs ~10 predictions.
+
+**State estimate** (a documented approximation; the policy sees only the measurements):
+
+- centre of mass: R, Rdot from the measured radius and radial velocity, thetadot from the measured
+  specific energy (v^2 = 2 (E + mu/R), v_t^2 = v^2 - Rdot^2); theta is irrelevant (a spherical
+  atmosphere) and kept from the on-board model;
+- reel: the measured deployed length and reel speed; the average temperature from the measured
+  hottest one;
+- libration angle, its rate and the stretch: from an **on-board dumbbell** propagated at every control
+  step with the commands actually sent, its centre of mass and reel re-synchronised to the
+  measurements each step (libration is not measured; its error grows with the alpha0 / alphadot0
+  dispersions);
+- density scale (the dominant dispersion): estimated online from the ratio of the measured to the
+  on-board model's specific-energy loss over each control step in the atmosphere (weighted by that
+  loss), starting from the scenario's value; the predictor flies the current estimate.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from agents.policies import OPEN_LOOP_OPTIMIZED, command_range
+from tether_env.envs.open_loop import CONTROL_BENCHMARK_SCHEDULE
+from tether_env.physics.dumbbell import I_L, I_LDEP, I_R, I_RD, I_T, I_THD, I_VREEL, DumbbellModel, body_positions, spring_tension
+from tether_env.physics.orbit import orbit_elements
+from tether_env.policies import Policy, Schedule
+
+
+def _cm_energy(mu: float, y: np.ndarray) -> float:
+    return 0.5 * (y[I_RD] ** 2 + (y[I_R] * y[I_THD]) ** 2) - mu / y[I_R]
+
+
+class NPC(Policy):
+    """Numerical predictor-corrector (module docstring). Parameters: decision period (s), target exit
+    eccentricity, tension margin (fraction of the working limit), grid and refinement sizes, the
+    predictor's RK4 step (s) and the probe altitude (km) above which, outbound, the pass is over."""
+
+    mode = "rate"
+    name = "npc"
+
+    def __init__(self, decision_dt_s: float = 20.0, e_target: float = 0.97, tension_margin: float = 0.85,
+                 n_grid: int = 5, n_refine: int = 2, pred_dt_s: float = 0.2, exit_altitude_km: float = 140.0,
+                 horizon_s: float = 700.0, bias_range_m_s: float = 8.0, base_schedule=None,
+                 limiter_fraction: float = 0.85, limiter_gain_m_s: float = 100.0):
+        self.limiter_fraction, self.limiter_gain = float(limiter_fraction), float(limiter_gain_m_s)
+        if base_schedule is None:
+            if OPEN_LOOP_OPTIMIZED.exists():
+                base_schedule = Schedule.from_file(OPEN_LOOP_OPTIMIZED)
+            else:
+                base_schedule = Schedule("time_s", "rate_m_s", CONTROL_BENCHMARK_SCHEDULE)
+        if base_schedule.kind != "rate_m_s" or base_schedule.versus != "time_s":
+            raise ValueError("NPC: the base schedule must be rate_m_s versus time_s")
+        self.base_t, self.base_v = base_schedule.x, base_schedule.values
+        self.bias_range = float(bias_range_m_s)
+        self.decision_dt = float(decision_dt_s)
+        self.e_target = float(e_target)
+        self.margin = float(tension_margin)
+        self.n_grid, self.n_refine = int(n_grid), int(n_refine)
+        self.pred_dt = float(pred_dt_s)
+        self.exit_alt = float(exit_altitude_km) * 1e3
+        self.horizon = float(horizon_s)
+        self.n_predictions = 0
+
+    # --- set-up --------------------------------------------------------------------------------
+    def reset(self, scenario) -> None:
+        scn = scenario.replace(**{"model.kind": "dumbbell"})
+        self.model = DumbbellModel(scn)  # the on-board observer
+        self.pred = DumbbellModel(scn)  # the predictor (own command, own density scale)
+        self.mu = self.model.mu
+        self.r_planet = scn.planet.radius_m
+        self.lo, self.hi = command_range(scn, "rate")
+        self.t_work = scn.mission.tension_limit_fraction * scn.tether.strength_N
+        self.y = self.model.initial_state()
+        self.obs_dt = min(self.model.default_dt(), 0.1)
+        self.scale0 = scn.atmosphere.density_scale
+        self.scale = self.scale0
+        self._num = self._den = 0.0
+        self.t = 0.0
+        self.cmd = 0.0
+        self.bias = 0.0
+        self.next_decision = 0.0
+        self.last_e = None
+        self._thermal = bool(scn.thermal.enabled)
+
+    def _set_scale(self, model: DumbbellModel, s: float) -> None:
+        model.atm = model.atm._replace(density_scale=float(s))
+
+    # --- state estimate ------------------------------------------------------------------------
+    def _propagate_observer(self, t_now: float) -> None:
+        dt = t_now - self.t
+        if dt <= 0:
+            return
+        n = max(1, math.ceil(dt / self.obs_dt - 1e-9))
+        self._set_scale(self.model, self.scale)
+        self.model.set_command("rate", self.cmd)
+        if not self.model.advance(self.y, self.t, dt / n, n):
+            self.y = self.model.initial_state()  # a blown-up estimate: restart it (never seen)
+        self.t = t_now
+
+    def _sync(self, m: dict) -> None:
+        y = self.y
+        R = m["cm_radius_m"]
+        rd = m["radial_velocity_m_s"]
+        v2 = 2.0 * (m["specific_energy_J_kg"] + self.mu / R)
+        y[I_R], y[I_RD] = R, rd
+        y[I_THD] = math.sqrt(max(v2 - rd * rd, 0.0)) / R
+        dl = m["deployed_length_m"] - y[I_LDEP]
+        y[I_LDEP] += dl
+        y[I_L] += dl
+        y[I_VREEL] = m["reel_speed_m_s"]
+        if self._thermal and math.isfinite(m["temperature_max_K"]):
+            y[I_T] = m["temperature_max_K"]
+
+    def _update_density(self, m: dict, e_prev_meas: float, e_pred: float) -> None:
+        d_pred = e_pred - e_prev_meas
+        d_meas = m["specific_energy_J_kg"] - e_prev_meas
+        if m["probe_altitude_m"] < 110e3 and d_pred < 0.0:
+            # dE_meas ~ (s / s_model) dE_model in the atmosphere; weight by the model's loss
+            w = -d_pred
+            self._num += w * self.scale * d_meas / d_pred
+            self._den += w
+            self.scale = float(np.clip(self._num / self._den, 0.3 * self.scale0, 3.0 * self.scale0))
+
+    # --- predictor / corrector -----------------------------------------------------------------
+    def predict(self, y0: np.ndarray, t0: float, u: float) -> tuple[float, float]:
+        """(exit eccentricity, peak tension N) of the dumbbell from ``y0`` at ``t0`` with rate ``u``."""
+        self.n_predictions += 1
+        model = self.pred
+        p = model.p
+        self._set_scale(model, self.scale)
+        y = y0.copy()
+        t = t0
+        t_peak = 0.0
+        chunk = 2.0
+        n = max(1, round(chunk / self.pred_dt))
+        h = chunk / n
+        passed = False
+        while t < t0 + self.horizon:
+            model.set_command("rate", self._rate(t + 0.5 * chunk, u))
+            if not model.advance(y, t, h, n):
+                return math.inf, math.inf
+            t += chunk
+            # the spring tension stands for the peak (the dumbbell's end tensions differ by the
+            # end bodies' drag, a few per cent); numba calls only, no dicts, in the hot loop
+            t_peak = max(t_peak, spring_tension(y[I_L], y[I_T], y[I_LDEP], p))
+            pos = body_positions(y, p)
+            h_probe = math.sqrt(pos[0, 0] ** 2 + pos[0, 1] ** 2 + pos[0, 2] ** 2) - self.r_planet
+            if h_probe <= 0.0:
+                return math.inf, math.inf
+            passed = passed or y[I_RD] > 0.0
+            if passed and h_probe > self.exit_alt:
+                break
+        r, v = model.cm_state(y)
+        return orbit_elements(self.mu, r, v)["eccentricity"], t_peak
+
+    def _rate(self, t: float, u: float) -> float:
+        """The predicted command: the base schedule plus the bias ``u``, within the reel's range."""
+        return min(max(float(np.interp(t, self.base_t, self.base_v)) + u, self.lo), self.hi)
+
+    def _cost(self, e: float, tpk: float) -> float:
+        if not math.isfinite(e):
+            return 1e9
+        return max(e - self.e_target, 0.0) / 0.01 + max(tpk / (self.margin * self.t_work) - 1.0, 0.0) / 0.02
+
+    def correct(self, y0: np.ndarray, t0: float) -> float:
+        grid = np.linspace(-self.bias_range, self.bias_range, self.n_grid)
+        costs = []
+        for u in grid:
+            e, tp = self.predict(y0, t0, float(u))
+            # ties (both constraints met): prefer less tension, then the smallest reel effort
+            costs.append(self._cost(e, tp) + 1e-3 * tp / self.t_work + 1e-3 * abs(u) / self.bias_range)
+        k = int(np.argmin(costs))
+        best_u, best_c = float(grid[k]), costs[k]
+        lo, hi = -self.bias_range, self.bias_range
+        a = float(grid[max(k - 1, 0)])
+        b = float(grid[min(k + 1, len(grid) - 1)])
+        for _ in range(self.n_refine):  # bisection around the best point
+            for u in (0.5 * (a + best_u), 0.5 * (best_u + b)):
+                if abs(u - best_u) < 1e-9:
+                    continue
+                e, tp = self.predict(y0, t0, u)
+                c = self._cost(e, tp) + 1e-3 * tp / self.t_work + 1e-3 * abs(u) / self.bias_range
+                if c < best_c:
+                    best_u, best_c = u, c
+            half = 0.25 * (b - a)
+            a, b = max(best_u - half, lo), min(best_u + half, hi)
+        return best_u
+
+    # --- the policy ----------------------------------------------------------------------------
+    def command(self, m: dict) -> float:
+        t = m["t_s"]
+        e_before = _cm_energy(self.mu, self.y)
+        self._propagate_observer(t)
+        if t > 0.0:
+            self._update_density(m, e_before, _cm_energy(self.mu, self.y))
+        self._sync(m)
+        if t >= self.next_decision - 1e-6:
+            self.next_decision += self.decision_dt
+            passed = m["radial_velocity_m_s"] > 0.0 and m["probe_altitude_m"] > self.exit_alt
+            self.bias = 0.0 if passed else self.correct(self.y, t)
+        self.cmd = self._rate(t, self.bias)
+        # tension limiter on the load cell: the dumbbell misses the lumped tether's reel-in tension
+        # spikes, so above limiter_fraction x T_work pay out in proportion to the excess
+        excess = m["tension_reel_N"] / (self.limiter_fraction * self.t_work) - 1.0
+        if excess > 0.0:
+            self.cmd = min(max(self.cmd, self.limiter_gain * excess), self.hi)
+        return self.cmd

@@ -1,0 +1,35 @@
+TetherAerocapture-v0:
+  env_kwargs:
+    scenario: control_benchmark
+    action_mode: rate
+    ctrl_dt_s: 10.0
+    dispersions: nominal
+    observation: measured
+  n_envs: 16
+  n_timesteps: 100000
+  policy: MlpPolicy
+  policy_kwargs:
+    net_arch:
+    - 64
+    - 64
+    activation_fn: tanh
+    log_std_init: -0.5
+  normalize:
+    norm_obs: true
+    norm_reward: true
+    clip_obs: 10.0
+  n_steps: 128
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: 0.0003
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  eval_freq: 20000
+  n_eval_episodes: 64
+  eval_seed_base: 900000000
+  checkpoint_freq: 100000
+_run:
+  seed: 0
+  config: configs/ppo/rate_lumped.yaml

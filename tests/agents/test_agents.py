@@ -1,0 +1,173 @@
+"""agents/: the policies behind the one interface, the evaluation, the training CLI and the shipped agent.
+
+The regression tests fly the nominal benchmark (``dispersions="none"``) on the lumped environment at
+its 1 s control step, the configuration the README's table uses."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agents.evaluate import eval_seeds, evaluate, wilson
+from agents.policies import PRETRAINED, make_policy, run_episode
+from tether_env.envs import EVAL_SEEDS
+from tether_env.envs.aerocapture import TetherAerocaptureEnv
+
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = PRETRAINED / "ppo_rate_lumped"
+
+
+@pytest.fixture(scope="module")
+def rate_env():
+    return TetherAerocaptureEnv(model="lumped")
+
+
+def fly(env, name):
+    return run_episode(env, make_policy(name))
+
+
+# --- scripted policies on the nominal scenario ------------------------------------------------------
+def test_passive_escapes(rate_env):
+    # the benchmark is built so that the paper's passive tether just escapes (scenario comments: 1.0136)
+    r = fly(rate_env, "passive")
+    assert r["outcome"] == "escaped" and 1.0 < r["eccentricity"] < 1.02
+
+
+def test_open_loop_optimized_captures_within_limits(rate_env):
+    # it was optimised for exactly this case, with a 3 % tension margin (YAML comments: e 0.9822, 6656 N)
+    r = fly(rate_env, "open-loop-optimized")
+    assert r["within_limits"] and r["eccentricity"] < 0.985
+    assert r["max_tension_N"] < rate_env.cfg.tension_limit_N
+
+
+def test_schedule_from_yaml(rate_env):
+    # a paper-study profile (pay out, then reel in) read from YAML, untuned for this scenario: it
+    # escapes, by more than passive (e 1.029 against 1.0136): the benchmark needs a tuned profile
+    r = fly(rate_env, "schedule:" + str(ROOT / "configs/policies/payout_then_reel_in.yaml"))
+    assert r["outcome"] == "escaped" and 1.02 < r["eccentricity"] < 1.04
+
+
+def test_npc_nominal_stays_within_limits(rate_env):
+    # the predictor-corrector flies the open-loop profile plus a corrected bias, with a tension margin
+    # (0.85 x working limit) and a load-cell limiter: on the nominal case it stays inside every
+    # working limit and reaches e < 1, but trades braking for tension: e 0.990, just above the
+    # ~0.988 at which the apoapsis leaves the sphere of influence (a regression value, not a goal)
+    r = fly(rate_env, "npc")
+    assert r["total_cost"] == 0.0 and r["max_tension_N"] < rate_env.cfg.tension_limit_N
+    assert 0.98 < r["eccentricity"] < 0.995
+
+
+def test_tension_setpoint_brakes_more_than_passive():
+    # the tension law (set point 0.9 x working limit, raised while unbound) keeps the load under the
+    # working limit and brakes more than passive (e 1.0113 against 1.0136), not enough to capture
+    env = TetherAerocaptureEnv(model="lumped", action_mode="tension")
+    r = fly(env, "tension-setpoint")
+    assert r["outcome"] == "escaped" and 1.0 < r["eccentricity"] < 1.0136
+    assert r["total_cost"] == 0.0
+
+
+def test_policy_flies_simulate_too():
+    from tether_env.simulate import simulate
+
+    res = simulate("control_benchmark", policy=make_policy("open-loop-optimized"))
+    assert res.summary["outcome"] == "captured" and res.summary["bound_orbit"]
+
+
+def test_mode_mismatch_is_an_error(rate_env):
+    with pytest.raises(ValueError, match="mode"):
+        run_episode(rate_env, make_policy("tension-setpoint"))
+
+
+# --- evaluation ------------------------------------------------------------------------------------
+def test_eval_seeds_extend_the_fixed_list():
+    s = eval_seeds(150)
+    assert s[:100] == list(EVAL_SEEDS) and s[100] == EVAL_SEEDS[-1] + 1 and len(set(s)) == 150
+
+
+def test_wilson_interval():
+    lo, hi = wilson(50, 100)
+    assert lo == pytest.approx(0.4038, abs=1e-4) and hi == pytest.approx(0.5962, abs=1e-4)
+    assert wilson(0, 10)[0] == 0.0
+
+
+def strip(res):
+    return {p: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows] for p, rows in res["rows"].items()}
+
+
+def test_evaluation_is_deterministic_for_a_fixed_seed_list():
+    a = evaluate(["passive", "open-loop-optimized"], episodes=3, workers=1)
+    b = evaluate(["passive", "open-loop-optimized"], episodes=3, workers=2)
+    assert strip(a) == strip(b)
+    assert [r["seed"] for r in a["rows"]["passive"]] == list(EVAL_SEEDS[:3])
+    assert a["summaries"]["passive"]["episodes"] == 3
+
+
+def test_evaluate_cli_json_and_plots(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "agents.evaluate", "--policy", "passive", "--episodes", "2",
+                          "--workers", "1", "--dispersions", "none", "--json", "--out", str(tmp_path)],
+                         capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert res["summaries"]["passive"]["failures"] == {"escaped": 2}
+    for f in ("results.json", "table.md", "distributions.png", "trajectories.png"):
+        assert (tmp_path / f).exists()
+
+
+# --- training --------------------------------------------------------------------------------------
+def test_ppo_smoke_training_through_the_cli(tmp_path):
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text("""
+TetherAerocaptureDumbbell-v0:
+  env_kwargs: {scenario: control_benchmark, action_mode: rate, ctrl_dt_s: 20.0, dispersions: nominal}
+  n_envs: 4
+  n_timesteps: 256
+  policy_kwargs: {net_arch: [16, 16], activation_fn: tanh}
+  n_steps: 32
+  batch_size: 64
+  n_epochs: 1
+  learning_rate: 3.0e-4
+  eval_freq: 128
+  n_eval_episodes: 2
+  checkpoint_freq: 128
+""")
+    out = subprocess.run([sys.executable, "-m", "agents.train", "--config", str(cfg), "--total-timesteps", "256",
+                          "--seed", "3", "--out", str(tmp_path), "--name", "run", "--no-progress"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=180)
+    assert out.returncode == 0, out.stderr
+    run = tmp_path / "run"
+    for f in ("config.yaml", "command.txt", "git_commit.txt", "model.zip", "vecnormalize.pkl", "best_model.zip",
+              "best_vecnormalize.pkl", "evaluations.json", "summary.json"):
+        assert (run / f).exists(), f
+    assert "agents.train" in (run / "command.txt").read_text()
+    assert any((run / "checkpoints").iterdir())
+    # the trained agent flies the env through the same policy interface
+    pol = make_policy(f"ppo:{run}")
+    r = run_episode(TetherAerocaptureEnv(model="dumbbell", ctrl_dt_s=20.0, dispersions="nominal"), pol, seed=5)
+    assert r["outcome"] in ("captured", "escaped", "tether_snapped", "tether_melted", "impact")
+
+
+def test_config_rejects_unknown_keys(tmp_path):
+    from agents.train import load_config
+
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text("TetherAerocapture-v0:\n  n_env: 4\n")
+    with pytest.raises(ValueError, match="unknown key 'n_env'"):
+        load_config(cfg)
+
+
+# --- the shipped agent -----------------------------------------------------------------------------
+@pytest.mark.skipif(not (SHIPPED / "config.yaml").exists(), reason="no shipped agent under agents/pretrained/")
+def test_shipped_agent_loads_and_evaluates():
+    pol = make_policy(f"ppo:{SHIPPED}")
+    env = TetherAerocaptureEnv(model="lumped", ctrl_dt_s=pol.ctrl_dt, dispersions="nominal")
+    # the observation rebuilt from the measurements is the environment's own
+    obs, _ = env.reset(seed=int(EVAL_SEEDS[0]))
+    np.testing.assert_allclose(pol.observation(env.unwrapped.measurements()), obs, rtol=1e-6, atol=1e-6)
+    res = evaluate([f"ppo:{SHIPPED}"], episodes=2, workers=1)
+    s = res["summaries"][f"ppo:{SHIPPED}"]
+    assert s["episodes"] == 2 and 0.0 <= s["within_limits_rate"] <= 1.0
