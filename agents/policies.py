@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tether_env.envs.rollout import run_episode  # noqa: F401 - the adapter, re-exported here
 from tether_env.physics import deployer as dep
 from tether_env.policies import Passive, Policy, Schedule
 
@@ -235,42 +236,3 @@ def make_policy(name: str) -> Policy:
                      f"tension-setpoint, npc or ppo:<run dir>")
 
 
-def run_episode(env, policy: Policy, seed: int | None = None, options: dict | None = None,
-                record: bool = False) -> dict:
-    """Fly one episode of ``env`` with ``policy`` (the adapter between a Policy and the env).
-
-    ``policy.reset`` gets the environment's *nominal* scenario (``env.unwrapped.cfg.scenario``): a
-    policy does not know the dispersions drawn for the episode. Returns the last info plus
-    ``return``, ``total_cost``, ``max_tension_N``, ``max_temperature_K``, ``within_limits``
-    (captured with zero constraint cost) and, with ``record``, the time series ``trajectory``.
-    """
-    u = env.unwrapped
-    if u.cfg.action_mode != policy.mode:
-        raise ValueError(f"policy {policy.name} commands mode {policy.mode!r}; the environment is in "
-                         f"action_mode={u.cfg.action_mode!r}")
-    _, info = env.reset(seed=seed, options=options)
-    policy.reset(u.cfg.scenario)
-    ret = cost = 0.0
-    t_max = temp_max = 0.0
-    traj: dict[str, list] = {k: [] for k in ("t_s", "cm_altitude_m", "probe_altitude_m", "eccentricity",
-                                             "deployed_length_m", "reel_speed_m_s", "tension_reel_N", "command")}
-    while True:
-        m = u.measurements()
-        cmd = policy.command(m)
-        if record:
-            for k in traj:
-                traj[k].append(cmd if k == "command" else m[k])
-        _, r, term, trunc, info = env.step(u.command_to_action(cmd))
-        ret += r
-        cost += info["cost"]
-        t_max = max(t_max, info["tension_max_N"])
-        if info["temperature_max_K"] is not None:
-            temp_max = max(temp_max, info["temperature_max_K"])
-        if term or trunc:
-            break
-    out = {**info, "return": ret, "total_cost": cost, "max_tension_N": t_max,
-           "max_temperature_K": temp_max if info["temperature_max_K"] is not None else None,
-           "within_limits": bool(info["success"] and cost == 0.0)}
-    if record:
-        out["trajectory"] = {k: np.asarray(v, dtype=float) for k, v in traj.items()}
-    return out

@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from tether_env.envs.rollout import run_episode
+from tether_env.policies import Policy
+
 #: (time s, commanded reel speed m/s, + pays out)
 CONTROL_BENCHMARK_SCHEDULE = (
     (0.0, 19.89), (50.0, -16.48), (100.0, -12.66), (150.0, 15.21), (200.0, 16.46), (250.0, 19.89),
@@ -28,25 +31,26 @@ def schedule_command(schedule, t_s: float) -> float:
     return float(np.interp(t_s, pts[:, 0], pts[:, 1]))
 
 
+class _ScheduleRates(Policy):
+    """A (time s, reel speed m/s) knot table as a rate policy."""
+
+    mode = "rate"
+    name = "schedule"
+
+    def __init__(self, schedule):
+        self.schedule = schedule
+
+    def command(self, measurements: dict) -> float:
+        return schedule_command(self.schedule, measurements["t_s"])
+
+
 def fly(env, schedule=CONTROL_BENCHMARK_SCHEDULE, seed: int | None = None, options: dict | None = None) -> dict:
     """Fly one episode of ``env`` (an :class:`~tether_env.envs.TetherAerocaptureEnv` in
     ``action_mode="rate"``) open loop with ``schedule``; returns the last step's info plus the
     episode's ``return``, ``max_tension_N``, ``max_temperature_K`` and ``total_cost``."""
-    u = env.unwrapped
-    if u.cfg.action_mode != "rate":
+    if env.unwrapped.cfg.action_mode != "rate":
         raise ValueError("fly: the schedule commands reel speeds; use action_mode='rate'")
-    _, info = env.reset(seed=seed, options=options)
-    ret = cost = 0.0
-    t_max = temp_max = 0.0
-    t = 0.0
-    while True:
-        _, r, term, trunc, info = env.step(u.command_to_action(schedule_command(schedule, t)))
-        t = info["t_s"]
-        ret += r
-        cost += info["cost"]
-        t_max = max(t_max, info["tension_max_N"])
-        if info["temperature_max_K"] is not None:
-            temp_max = max(temp_max, info["temperature_max_K"])
-        if term or trunc:
-            break
-    return {**info, "return": ret, "total_cost": cost, "max_tension_N": t_max, "max_temperature_K": temp_max}
+    out = run_episode(env, _ScheduleRates(schedule), seed=seed, options=options)
+    if out["max_temperature_K"] is None:
+        out["max_temperature_K"] = 0.0
+    return out
