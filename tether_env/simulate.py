@@ -265,7 +265,9 @@ def _summary(scn: Scenario, model: TetherModel, s: dict, integ: Integrator, outc
         "max_tension_N": max_t,
         "max_tension_orbiter_N": _nanmax(s["tension_orbiter_N"]),
         "max_tension_probe_N": _nanmax(s["tension_probe_N"]),
-        "min_tension_N": float(np.nanmin(s["tension_probe_N"])),
+        # the slackest the tether got anywhere: along the profile where the model has one
+        "min_tension_N": float(np.nanmin(s["tension_profile_N"]) if "tension_profile_N" in s
+                               else min(np.nanmin(s["tension_probe_N"]), np.nanmin(s["tension_orbiter_N"]))),
         "strength_N": strength,
         "exceeds_strength": bool(max_t is not None and max_t > strength),
         "max_temperature_K": max_temp,
