@@ -64,7 +64,8 @@ class NPC(Policy):
     def __init__(self, decision_dt_s: float = 20.0, e_target: float = 0.97, tension_margin: float = 0.85,
                  n_grid: int = 5, n_refine: int = 2, pred_dt_s: float = 0.2, exit_altitude_km: float = 140.0,
                  horizon_s: float = 700.0, bias_range_m_s: float = 8.0, base_schedule=None,
-                 limiter_fraction: float = 0.85, limiter_gain_m_s: float = 100.0):
+                 limiter_fraction: float = 0.85, limiter_gain_m_s: float = 100.0, n_elements: int = 40):
+        self.n_elements = int(n_elements)
         self.limiter_fraction, self.limiter_gain = float(limiter_fraction), float(limiter_gain_m_s)
         if base_schedule is None:
             if OPEN_LOOP_OPTIMIZED.exists():
@@ -86,7 +87,7 @@ class NPC(Policy):
 
     # --- set-up --------------------------------------------------------------------------------
     def reset(self, scenario) -> None:
-        scn = scenario.replace(**{"model.kind": "dumbbell"})
+        scn = scenario.replace(**{"model.kind": "dumbbell", "model.n_elements": self.n_elements})
         self.model = DumbbellModel(scn)  # the on-board observer
         self.pred = DumbbellModel(scn)  # the predictor (own command, own density scale)
         self.mu = self.model.mu

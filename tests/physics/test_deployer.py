@@ -407,3 +407,61 @@ def test_dumbbell_reel_respects_the_end_stops(speed, key, stop):
     assert np.abs(ser["reel_speed_m_s"]).max() <= 20.0
     assert 18e3 - 1e-6 <= ser["deployed_length_m"].min() and ser["deployed_length_m"].max() <= 30e3 + 1e-6
     assert ser["deployed_length_m"][-1] == pytest.approx(stop * 1e3, abs=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["rigid", "dumbbell"])
+@pytest.mark.parametrize("gravity", [False, True])
+def test_dumbbell_reel_energy_balance_and_momentum(kind, gravity, record_property):
+    """Dumbbell: with drag and heating off the mechanical energy (kinetic + gravity + elastic,
+    the stowed tether riding in the orbiter) changes by the reel's work ``W = -int T v dt``, T the
+    tension at the ORBITER END (the massive tether's end load, from the orbiter's equation of
+    motion). With m* varying while reeling, the Lagrange equations give exactly
+    ``d(KE + V)/dt = -T_orbiter v - T eps v / 2`` (the second term only for the extensible tether:
+    the strain energy of the unstrained tether crossing the reel, as in the lumped model). The
+    spring's mean tension would overstate the work by ~1 % (its difference from the end load).
+    Rigid: closes to round-off; extensible: closes once the strain term is counted. Without
+    gravity the centre of mass moves on a straight line at constant speed (linear momentum)."""
+    from tether_env.physics.dumbbell import I_L, I_LDEP, I_R, I_RD, I_T, I_TH, I_THD, I_VREEL, I_WREEL, spring_tension
+
+    model = DumbbellModel(load_scenario("paper_calibrated", {"model.kind": kind, **REEL, "atmosphere.density_scale": 0}))
+    y = model.initial_state()
+    if not gravity:
+        model.p = model.p._replace(mu=0.0)
+    dt = 0.05
+
+    def strain_rate(y):
+        if kind == "rigid":
+            return 0.0
+        tension = spring_tension(y[I_L], y[I_T], y[I_LDEP], model.p)
+        return 0.5 * tension * tension / model.p.ea * y[I_VREEL]
+
+    def momentum(y):
+        c, s = math.cos(y[I_TH]), math.sin(y[I_TH])
+        vr, vt = y[I_RD], y[I_R] * y[I_THD]
+        return model.p.m * np.array([vr * c - vt * s, vr * s + vt * c])
+
+    e0, p0 = model.energy(y), momentum(y)
+    strain, prev, t, dp_max = 0.0, strain_rate(y), 0.0, 0.0
+    while t < 800.0 - 1e-9:
+        model.set_command("rate", [v for t0, v in PAY_OUT_AND_IN if t >= t0 - 1e-9][-1])
+        assert model.advance(y, t, dt, 1)
+        t += dt
+        cur = strain_rate(y)
+        strain += 0.5 * dt * (prev + cur)
+        prev = cur
+        dp_max = max(dp_max, float(np.linalg.norm(momentum(y) - p0)))
+    work = y[I_WREEL]
+    d_mech = model.energy(y) - e0
+    raw = (d_mech - work) / abs(work)
+    closed = (d_mech - work + strain) / abs(work)
+    print(f"\n{kind}, gravity {gravity}: W_reel = {work:.6e} J, d(KE + V) = {d_mech:.6e} J, residual vs W "
+          f"{raw:+.3e}, strain energy {strain / abs(work):+.3e} of W, residual with it {closed:+.3e}; "
+          f"|dP|/|P| = {dp_max / np.linalg.norm(p0):.1e}")
+    record_property("energy_residual_vs_reel_work", raw)
+    record_property("energy_residual_with_strain", closed)
+    assert abs(work) > 1e6 and 18.0e3 < y[I_LDEP] < 18.5e3  # 21.05 km + 2 km out - 5 km in
+    assert abs(closed) < (1e-8 if kind == "rigid" else 2e-4)
+    if kind == "rigid":
+        assert abs(raw) < 1e-8
+    if not gravity:
+        assert dp_max / np.linalg.norm(p0) < 1e-10

@@ -241,6 +241,8 @@ def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, aux):
             fx, fy, w, sin_t = _drag_on(px, py, vx, vy, rho, p.cda1, ca, sa, False, omega)
         elif j == n + 1:
             fx, fy, w, sin_t = _drag_on(px, py, vx, vy, rho, p.cda2, ca, sa, False, omega)
+            # force on the orbiter along the tether axis (gravity + its drag), for the reel's tension
+            f_orb_a = -p.mu * m2 / (r * r * r) * (px * ca + py * sa) + fx * ca + fy * sa
         else:
             cda = p.cd_t * p.diameter * l / n  # projected area d l / n (eq. 9)
             fx, fy, w, sin_t = _drag_on(px, py, vx, vy, rho, cda, ca, sa, True, omega)
@@ -266,19 +268,30 @@ def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, aux):
         q_a += x * f_en
         q_l += xi * f_ea
 
-    # the tension the reel feels: the spring's, or (rigid) the quasi-static constraint force
-    # that holds l: m* l phidot^2 + Q_l (the reel's own acceleration terms left out)
-    t_reel = mstar * l * phid * phid + q_l if p.rigid else spring
+    Rdd = R * thd * thd + q_r / p.m
+    thdd = (q_t - q_a) / (p.m * R * R) - 2.0 * Rd * thd / R
+    # d/dt (m* l^2 phidot) = Q_alpha: the spin's angular momentum about the centre of mass,
+    # with m* changing as tether leaves the reel
+    phidd = (q_a - mstar_dot * l * l * phid) / (mstar * l * l) - 2.0 * ld * phid / l
+    # rigid: l follows the reel; its acceleration is left out of the reel's tension below (it
+    # would make the tension servo an algebraic loop), so that tension is quasi-static in l
+    ldd = 0.0 if p.rigid else l * phid * phid + (q_l - mstar_dot * ld) / mstar
+    # The tension the reel feels is the tether's at the ORBITER END, from the orbiter's equation
+    # of motion along the tether axis (m2 a = F - T e_a), not the spring's mean tension: for the
+    # massive tether they differ by the tether's own inertial and gravity-gradient load (~1 %
+    # here). It is also the force whose power is the energy the reel takes out: with m* varying,
+    # d(KE + V)/dt = -T_orbiter v_reel (+ the strain term of the rest length), see the deployer
+    # tests; the spring tension overstates the reel's work by ~1 %.
+    er_a = cr * ca + sr * sa
+    et_a = -sr * ca + cr * sa
+    acc_a = (Rdd - R * thd * thd) * er_a + (R * thdd + 2.0 * Rd * thd) * et_a + c2 * (ldd - l * phid * phid)
+    t_reel = f_orb_a - m2 * acc_a
     dl_dep, dv_reel, dw_reel = dep.reel_derivatives(ld_dep, v_reel, cmd[1], t_reel, dp, int(cmd[0]))
 
     dydt[I_R] = Rd
     dydt[I_TH] = thd
     dydt[I_AL] = ald
-    dydt[I_RD] = R * thd * thd + q_r / p.m
-    thdd = (q_t - q_a) / (p.m * R * R) - 2.0 * Rd * thd / R
-    # d/dt (m* l^2 phidot) = Q_alpha: the spin's angular momentum about the centre of mass,
-    # with m* changing as tether leaves the reel
-    phidd = (q_a - mstar_dot * l * l * phid) / (mstar * l * l) - 2.0 * ld * phid / l
+    dydt[I_RD] = Rdd
     dydt[I_THD] = thdd
     dydt[I_ALD] = phidd - thdd
     if p.rigid:
@@ -286,7 +299,7 @@ def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, aux):
         dydt[I_LD] = dv_reel
     else:
         dydt[I_L] = ld
-        dydt[I_LD] = l * phid * phid + (q_l - mstar_dot * ld) / mstar
+        dydt[I_LD] = ldd
     heat = heat_in / n if p.thermal else 0.0
     dT = heat / p.heat_capacity_per_m if p.thermal else 0.0
     if p.thermal and v_reel > 0.0:
