@@ -198,6 +198,8 @@ class DeployerConfig:
                                          default=0.01)
     reel_temperature_K: float | None = spec("reel_temperature_K", lo=0.0, lo_open=True, optional=True,
                                             default=None, doc="null: the reference temperature")
+    winding_tension_N: float = spec("winding_tension_N", lo=0.0, default=0.0,
+                                    doc="tension the stowed tether is wound at (its strain T_w/EA on the drum)")
 
 
 @dataclass(frozen=True)

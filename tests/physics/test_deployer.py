@@ -29,11 +29,11 @@ def _lumped(**overrides):
     return lm.LumpedModel(load_scenario("paper_calibrated", {**LUMPED, **overrides}))
 
 
-def _free_model():
+def _free_model(winding_tension_N=0.0):
     """The lumped tether in free space: no drag, and gravity off by constructing the kernel
     parameters with mu = 0 (the initial state is built with gravity, so the start carries the
     gravity-gradient part of the tension, which is harmless here)."""
-    model = lm.LumpedModel(load_scenario("paper_calibrated", FREE))
+    model = lm.LumpedModel(load_scenario("paper_calibrated", {**FREE, "deployer.winding_tension_N": winding_tension_N}))
     y = model.initial_state()
     model.default_dt()  # the stability limits, from the model as built (cached)
     model.p = model.p._replace(mu=0.0)
@@ -82,7 +82,8 @@ def test_total_mass_is_conserved_exactly_while_reeling(record_property):
     assert worst <= 2 * ulp
 
 
-def test_free_tether_conserves_momentum_and_closes_the_energy_balance(record_property):
+@pytest.mark.parametrize("winding_tension_N", [0.0, 2500.0])
+def test_free_tether_conserves_momentum_and_closes_the_energy_balance(winding_tension_N, record_property):
     """Issue: "With gravity, drag and heating off, total linear momentum is conserved to 1e-10
     (relative) while reeling out and in; the mechanical energy balance (kinetic + elastic, stowed
     tether included) against the work done at the reel (the integral of tension times reel speed)
@@ -92,37 +93,39 @@ def test_free_tether_conserves_momentum_and_closes_the_energy_balance(record_pro
     had): the change is round-off, here relative both to the total momentum and to the internal
     momentum scale ``sum m |v - v_cm|``.
 
-    Energy: the model's exact balance is (module docstring of lumped)
-    ``d(KE + E_el)/dt = -T v - T eps v / 2 - |mdot| |v_o - v_b|^2 / 2`` plus the small inelastic
-    jumps of the splits and merges. ``-int T v dt = W_reel``; the second term is the strain energy
-    the newly deployed (unstrained) tether takes up at the reel, eps/2 ~ 0.4 % of the reel work at
-    these tensions, so KE + E_el against W_reel alone misses by ~0.4 %. Counting that strain energy,
-    the balance closes to the dissipation (mass transfer and remeshing, ~0.03 % of the work); all
-    terms together close to the integration (trapezoid) error.
+    Energy (:mod:`tether_env.physics.deployer`): ``W_reel`` = -int T x (drum surface speed) dt.
+    The exact balance is ``d(KE + E_el + E_stowed) = W_reel - creep - mass transfer`` plus the small
+    inelastic jumps of the splits and merges; the creep loss where the tether's strain changes on
+    the capstan is ``EA (eps - eps_w)^2 / 2`` per metre, both ways. Wound unstrained (T_w = 0) the creep is ``T eps / 2`` per metre, ~0.4 % of the
+    reel work at these tensions (the residual against the work alone, reported); wound at 2500 N,
+    near the tension it runs at here (1.8-4 kN), it is ~0.01 % and the literal balance closes well
+    inside 0.1 %. With every term the balance closes to the integration (trapezoid) error.
     """
-    model, y = _free_model()
+    model, y = _free_model(winding_tension_N)
     p_remesh = model.p
     # step without remeshing, then remesh here, to measure each remeshing's energy jump
     model.p = p_remesh._replace(split_len=math.inf, merge_len=-math.inf)
     ix = lm.state_index(model.n_max)
     dt = model.default_dt()
     rho = model.p.rho_lin
+    ea, eps_w = model.dp.ea_N, model.dp.winding_strain
 
     def mech(y):
-        return model.kinetic_energy(y) + model.elastic_energy(y)
+        return model.kinetic_energy(y) + model.elastic_energy(y) + model.stowed_elastic_energy(y)
 
     def rates(y):
-        """(strain-energy rate T eps v / 2, mass-transfer loss |mdot| |dv|^2 / 2), W."""
+        """(creep loss rate, mass-transfer loss rate |mdot| |dv|^2 / 2), W."""
         pos, vel, _ = model._slices(y)
         lam = model.rest_lengths(y)[-1]
         eps = max(np.linalg.norm(pos[-1] - pos[-2]) - lam, 0.0) / lam
         v = y[ix["v_reel"]]
-        return 0.5 * model.p.ea * eps * eps * v, 0.25 * rho * abs(v) * float(np.sum((vel[-1] - vel[-2]) ** 2))
+        creep = 0.5 * ea * (eps - eps_w) ** 2 * abs(v)
+        return creep, 0.25 * rho * abs(v) * float(np.sum((vel[-1] - vel[-2]) ** 2))
 
     e0, p0 = mech(y), model.momentum(y)
     _, vel0, _ = model._slices(y)
     internal = float(model.masses(y) @ np.linalg.norm(vel0 - model.cm_state(y)[1], axis=1))
-    strain = loss = jumps = 0.0
+    creep = loss = jumps = 0.0
     dp_max = 0.0
     prev = rates(y)
     t = 0.0
@@ -140,7 +143,7 @@ def test_free_tether_conserves_momentum_and_closes_the_energy_balance(record_pro
             jumps += mech(y) - before
             events += 1
         cur = rates(y)
-        strain += 0.5 * dt * (prev[0] + cur[0])
+        creep += 0.5 * dt * (prev[0] + cur[0])
         loss += 0.5 * dt * (prev[1] + cur[1])
         prev = cur
         if step % 16 == 0 or events:
@@ -148,24 +151,27 @@ def test_free_tether_conserves_momentum_and_closes_the_energy_balance(record_pro
     work = y[ix["W_reel"]]
     d_mech = mech(y) - e0
     raw = (d_mech - work) / abs(work)
-    with_strain = (d_mech - work + strain) / abs(work)
-    full = (d_mech - work + strain + loss - jumps) / abs(work)
+    with_creep = (d_mech - work + creep) / abs(work)
+    full = (d_mech - work + creep + loss - jumps) / abs(work)
     dp_rel = dp_max / float(np.linalg.norm(p0))
-    print(f"\nmomentum: max |P - P0| = {dp_max:.3e} kg m/s = {dp_rel:.2e} of |P|, "
+    print(f"\nwinding tension {winding_tension_N:g} N: momentum: max |P - P0| = {dp_max:.3e} kg m/s = {dp_rel:.2e} of |P|, "
           f"{dp_max / internal:.2e} of the internal momentum {internal:.4g} kg m/s")
-    print(f"energy: W_reel = {work:.6e} J, d(KE + E_el) = {d_mech:.6e} J over {events} remeshings; "
-          f"residual vs W_reel {raw:+.3e}; strain energy of deployed tether {strain / abs(work):+.3e}, "
+    print(f"energy: W_reel = {work:.6e} J, d(KE + E_el + E_stowed) = {d_mech:.6e} J over {events} remeshings; "
+          f"residual vs W_reel {raw:+.3e}; creep loss {creep / abs(work):.3e}, "
           f"mass-transfer loss {loss / abs(work):.3e}, remeshing jumps {jumps / abs(work):+.3e} of W; "
-          f"residual with the strain energy {with_strain:+.3e}; with every term {full:+.2e}")
+          f"residual with the creep loss {with_creep:+.3e}; with every term {full:+.2e}")
     for name, value in (("momentum_rel", dp_rel), ("momentum_rel_internal", dp_max / internal),
-                        ("energy_residual_vs_reel_work", raw), ("energy_residual_with_strain", with_strain),
+                        ("energy_residual_vs_reel_work", raw), ("energy_residual_with_creep", with_creep),
                         ("energy_residual_all_terms", full)):
         record_property(name, value)
     assert events >= 8 and abs(work) > 1e6
     assert dp_rel < 1e-10 and dp_max / internal < 1e-10
-    assert abs(with_strain) < 1e-3
+    assert abs(with_creep) < 1e-3
     assert abs(full) < 1e-4
-    assert abs(raw + strain / abs(work)) < 1e-3  # what the reel work alone misses is the strain energy
+    if winding_tension_N > 0:
+        assert abs(raw) < 1e-3  # the issue's balance, literally: wound near its running tension
+    else:
+        assert abs(raw + creep / abs(work)) < 1e-3  # what the reel work alone misses is the creep
 
 
 # ------------------------------------------------------------------------------------------------
@@ -409,21 +415,23 @@ def test_dumbbell_reel_respects_the_end_stops(speed, key, stop):
     assert ser["deployed_length_m"][-1] == pytest.approx(stop * 1e3, abs=1e-6)
 
 
-@pytest.mark.parametrize("kind", ["rigid", "dumbbell"])
+@pytest.mark.parametrize("kind, winding_tension_N", [("rigid", 0.0), ("dumbbell", 0.0), ("dumbbell", 2500.0)])
 @pytest.mark.parametrize("gravity", [False, True])
-def test_dumbbell_reel_energy_balance_and_momentum(kind, gravity, record_property):
+def test_dumbbell_reel_energy_balance_and_momentum(kind, winding_tension_N, gravity, record_property):
     """Dumbbell: with drag and heating off the mechanical energy (kinetic + gravity + elastic,
     the stowed tether riding in the orbiter) changes by the reel's work ``W = -int T v dt``, T the
     tension at the ORBITER END (the massive tether's end load, from the orbiter's equation of
     motion). With m* varying while reeling, the Lagrange equations give exactly
-    ``d(KE + V)/dt = -T_orbiter v - T eps v / 2`` (the second term only for the extensible tether:
-    the strain energy of the unstrained tether crossing the reel, as in the lumped model). The
+    ``d(KE + V)/dt = dW/dt - T eps |v| / 2`` (the second term only for the extensible tether: the
+    creep loss of the unstrained store, :mod:`tether_env.physics.deployer`, as in the lumped model). The
     spring's mean tension would overstate the work by ~1 % (its difference from the end load).
-    Rigid: closes to round-off; extensible: closes once the strain term is counted. Without
+    Rigid: closes to round-off; extensible: closes once the creep loss is counted. Without
     gravity the centre of mass moves on a straight line at constant speed (linear momentum)."""
     from tether_env.physics.dumbbell import I_L, I_LDEP, I_R, I_RD, I_T, I_TH, I_THD, I_VREEL, I_WREEL, spring_tension
 
-    model = DumbbellModel(load_scenario("paper_calibrated", {"model.kind": kind, **REEL, "atmosphere.density_scale": 0}))
+    model = DumbbellModel(load_scenario("paper_calibrated", {"model.kind": kind, **REEL, "atmosphere.density_scale": 0,
+                                                             "deployer.winding_tension_N": winding_tension_N}))
+    eps_w = model.dp.winding_strain
     y = model.initial_state()
     if not gravity:
         model.p = model.p._replace(mu=0.0)
@@ -433,14 +441,17 @@ def test_dumbbell_reel_energy_balance_and_momentum(kind, gravity, record_propert
         if kind == "rigid":
             return 0.0
         tension = spring_tension(y[I_L], y[I_T], y[I_LDEP], model.p)
-        return 0.5 * tension * tension / model.p.ea * y[I_VREEL]
+        return 0.5 * model.p.ea * (tension / model.p.ea - eps_w) ** 2 * abs(y[I_VREEL])  # creep loss
 
     def momentum(y):
         c, s = math.cos(y[I_TH]), math.sin(y[I_TH])
         vr, vt = y[I_RD], y[I_R] * y[I_THD]
         return model.p.m * np.array([vr * c - vt * s, vr * s + vt * c])
 
-    e0, p0 = model.energy(y), momentum(y)
+    def mech(y):
+        return model.energy(y) + model.stowed_elastic_energy(y)
+
+    e0, p0 = mech(y), momentum(y)
     strain, prev, t, dp_max = 0.0, strain_rate(y), 0.0, 0.0
     while t < 800.0 - 1e-9:
         model.set_command("rate", [v for t0, v in PAY_OUT_AND_IN if t >= t0 - 1e-9][-1])
@@ -451,11 +462,11 @@ def test_dumbbell_reel_energy_balance_and_momentum(kind, gravity, record_propert
         prev = cur
         dp_max = max(dp_max, float(np.linalg.norm(momentum(y) - p0)))
     work = y[I_WREEL]
-    d_mech = model.energy(y) - e0
+    d_mech = mech(y) - e0
     raw = (d_mech - work) / abs(work)
     closed = (d_mech - work + strain) / abs(work)
-    print(f"\n{kind}, gravity {gravity}: W_reel = {work:.6e} J, d(KE + V) = {d_mech:.6e} J, residual vs W "
-          f"{raw:+.3e}, strain energy {strain / abs(work):+.3e} of W, residual with it {closed:+.3e}; "
+    print(f"\n{kind}, wound at {winding_tension_N:g} N, gravity {gravity}: W_reel = {work:.6e} J, d(KE + V + E_stowed) = "
+          f"{d_mech:.6e} J, residual vs W {raw:+.3e}, creep loss {strain / abs(work):+.3e} of W, residual with it {closed:+.3e}; "
           f"|dP|/|P| = {dp_max / np.linalg.norm(p0):.1e}")
     record_property("energy_residual_vs_reel_work", raw)
     record_property("energy_residual_with_strain", closed)
@@ -463,5 +474,7 @@ def test_dumbbell_reel_energy_balance_and_momentum(kind, gravity, record_propert
     assert abs(closed) < (1e-8 if kind == "rigid" else 2e-4)
     if kind == "rigid":
         assert abs(raw) < 1e-8
+    if winding_tension_N > 0:
+        assert abs(raw) < 1e-3  # the issue's balance, literally: wound near the tension it runs at
     if not gravity:
         assert dp_max / np.linalg.norm(p0) < 1e-10

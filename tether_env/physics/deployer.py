@@ -20,9 +20,26 @@ brake torque limit over the reel inertia)::
                 and to distance / (4 tau) near the stop (a critically damped approach)
     dv/dt    = clip((v_target - v) / tau, -a_max, a_max)
     dL_d/dt  = v
-    dW/dt    = -T_reel v
+    dW/dt    = -T v (1 + eps_w)                          (paying out, v > 0)
+    dW/dt    = -T v (1 + eps) + T_w v (eps - eps_w)      (reeling in; eps = T / EA)
 
-and hard end stops after every step (:func:`clamp`), so the limits are never exceeded.
+with T the tension at the reel, and hard end stops after every step (:func:`clamp`), so the limits
+are never exceeded.
+
+Reel work and energy. ``v`` counts metres of *unstrained* tether per second. The deployer is a
+capstan (the tension brake/motor) in front of a storage spool that winds the tether at a constant
+tension ``T_w`` (``deployer.winding_tension_N``, default 0: stowed unstrained), strain
+``eps_w = T_w / EA``. As in a belt drive, a capstan's surface runs at the speed of the tether where it
+runs *onto* it (the adhesion arc) and the strain changes by creep (slip) before it leaves: paying
+out, the capstan runs at the stowed tether's speed ``v (1 + eps_w)``, so the shaft work is the
+tension times that speed; reeling in, at the arriving tether's ``|v| (1 + eps)``, and the spool takes
+the tether at ``T_w``. ``W_reel`` is the sum of the shaft works. Per metre of rest length crossing the
+reel the deployed tether's kinetic + elastic energy changes by ``-T (1 + eps / 2)`` per metre paid
+out (the orbiter-side segment's rest length changes under it) and the stowed tether's elastic energy
+(:func:`stowed_elastic_energy`) by ``-T_w eps_w / 2``; the difference from ``W_reel``, both ways, is the
+creep loss ``EA (eps - eps_w)^2 / 2`` per metre. It vanishes when the tether is wound at the tension it
+runs at; for an unstrained store it is ``T eps / 2`` per metre, ~0.4 % of the reel work at the
+paper's tensions (tests/physics/test_deployer.py measures every term).
 
 Defaults (scenario section ``deployer``) are those of flown and studied space-tether deployers:
 SEDS-1 (1993) paid out 20 km at peak speeds of a few m/s with a brake-controlled spool; YES2 (2007)
@@ -56,6 +73,9 @@ class DeployerParams(NamedTuple):
     tau_s: float  # speed-servo time constant
     gain_m_s_N: float  # tension mode: reel speed per newton of tension error
     linear_density_kg_m: float  # rho_lin
+    ea_N: float  # EA of the tether
+    winding_tension_N: float  # T_w: tension the stowed tether is wound at
+    winding_strain: float  # its strain on the drum, T_w / EA
 
 
 @njit(cache=True)
@@ -95,7 +115,13 @@ def reel_derivatives(length, speed, command, tension, dp, mode):
     v_t = target_speed(mode, command, tension, length, dp)
     acc = (v_t - speed) / dp.tau_s
     acc = min(max(acc, -dp.max_accel_m_s2), dp.max_accel_m_s2)
-    return speed, acc, -tension * speed
+    # the shaft power of capstan + spool (module docstring): paying out, the tension times the
+    # capstan's surface speed, that of the stowed tether at its winding strain; reeling in, the
+    # capstan runs at the arriving tether's speed (strain T / EA) and the spool takes it at T_w
+    if speed >= 0.0:
+        return speed, acc, -tension * speed * (1.0 + dp.winding_strain)
+    eps = max(tension, 0.0) / dp.ea_N
+    return speed, acc, -tension * speed * (1.0 + eps) + dp.winding_tension_N * speed * (eps - dp.winding_strain)
 
 
 def from_config(cfg, tether) -> DeployerParams:
@@ -106,7 +132,15 @@ def from_config(cfg, tether) -> DeployerParams:
         min_length_m=cfg.min_length_m if cfg.min_length_m is not None else min(2000.0, tether.length_m),
         max_speed_m_s=cfg.max_speed_m_s,
         max_accel_m_s2=cfg.max_acceleration_m_s2, tau_s=cfg.servo_time_constant_s,
-        gain_m_s_N=cfg.tension_gain_m_s_per_N, linear_density_kg_m=tether.linear_density_kg_m)
+        gain_m_s_N=cfg.tension_gain_m_s_per_N, linear_density_kg_m=tether.linear_density_kg_m,
+        ea_N=tether.axial_stiffness_N, winding_tension_N=cfg.winding_tension_N,
+        winding_strain=cfg.winding_tension_N / tether.axial_stiffness_N)
+
+
+def stowed_elastic_energy(deployed_length_m: float, dp: DeployerParams) -> float:
+    """Elastic energy of the stowed tether wound at ``T_w``: ``EA eps_w^2 / 2`` per metre, J."""
+    stowed = max(dp.total_length_m - deployed_length_m, 0.0)
+    return 0.5 * dp.winding_tension_N * dp.winding_strain * stowed
 
 
 def command_limits(dp: DeployerParams, mode: int, strength_N: float) -> tuple[float, float]:

@@ -437,6 +437,8 @@ class DumbbellModel(TetherModel):
         self._r0, self._v0, self._nu0 = r0, v0, nu0
         self.tp = th.params_from_scenario(scn, r0)
         self.dp = dep.from_config(scn.deployer, scn.tether)
+        if self.rigid:  # an inextensible tether has no strain, on the drum or off it
+            self.dp = self.dp._replace(ea_N=math.inf, winding_tension_N=0.0, winding_strain=0.0)
         rho_lin = scn.tether.linear_density_kg_m
         t_ref = self.tp.reference_temperature_K
         self.p = DumbbellParams(

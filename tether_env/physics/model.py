@@ -83,6 +83,13 @@ class TetherModel(abc.ABC):
         """(deployed rest length m, reel speed m/s, work done by the reel J)."""
         raise NotImplementedError(f"the {self.kind} model has no deployer yet")
 
+    def stowed_elastic_energy(self, y: np.ndarray) -> float:
+        """Elastic energy of the tether stowed on the reel at its winding tension, J (0 for an
+        unstrained store; :mod:`tether_env.physics.deployer`)."""
+        from tether_env.physics.deployer import stowed_elastic_energy
+
+        return stowed_elastic_energy(self.deployer_state(y)[0], self.dp)
+
     def post_step(self, y: np.ndarray) -> None:  # noqa: B027 - optional hook
         """Called after each output interval of an integrator that owns its steps (DOP853): models
         that remesh (the lumped tether's reel) do it here. In place; no-op by default."""
