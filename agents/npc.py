@@ -56,7 +56,9 @@ def _cm_energy(mu: float, y: np.ndarray) -> float:
 class NPC(Policy):
     """Numerical predictor-corrector (module docstring). Parameters: decision period (s), target exit
     eccentricity, tension margin (fraction of the working limit), grid and refinement sizes, the
-    predictor's RK4 step (s) and the probe altitude (km) above which, outbound, the pass is over."""
+    predictor's RK4 step (s) and the probe altitude (km) above which, outbound, the pass is over;
+    ``n_elements``: drag elements of the on-board dumbbells (10: the same decisions as 40 on the
+    first 12 evaluation seeds, at half the cost; paper Fig. 4: five already represent the drag)."""
 
     mode = "rate"
     name = "npc"
@@ -64,7 +66,7 @@ class NPC(Policy):
     def __init__(self, decision_dt_s: float = 20.0, e_target: float = 0.97, tension_margin: float = 0.85,
                  n_grid: int = 5, n_refine: int = 2, pred_dt_s: float = 0.2, exit_altitude_km: float = 140.0,
                  horizon_s: float = 700.0, bias_range_m_s: float = 8.0, base_schedule=None,
-                 limiter_fraction: float = 0.85, limiter_gain_m_s: float = 100.0, n_elements: int = 40):
+                 limiter_fraction: float = 0.85, limiter_gain_m_s: float = 100.0, n_elements: int = 10):
         self.n_elements = int(n_elements)
         self.limiter_fraction, self.limiter_gain = float(limiter_fraction), float(limiter_gain_m_s)
         if base_schedule is None:

@@ -266,3 +266,22 @@ def test_thermal_dumbbell_heats_in_the_pass(calibrated):
     assert 150.0 < T[0] < 260.0
     assert res.summary["max_temperature_K"] > T[0] + 100.0
     assert np.all(np.isfinite(T))
+
+
+def test_equilibrium_start_uses_the_thermal_rest_length():
+    """physics.md ``equilibrium`` start with the tether not at T_ref: the spring is measured from
+    the thermal rest length ``L (1 + xi (T0 - T_ref))``, so the start is quasi-static: the length's
+    acceleration vanishes at t = 0. (It was solved from L itself: 300 K against T_ref 204.5 K with
+    xi 2e-5 put the tether ~40 m off its equilibrium, lddot ~ 1.5 m/s^2.)"""
+    from tether_env.physics.dumbbell import I_L, I_LD, DumbbellModel
+    from tether_env.scenario import load_scenario
+
+    scn = load_scenario("paper_thermal", {"model.kind": "dumbbell", "thermal.expansion_coefficient_per_K": 2e-5,
+                                          "thermal.initial_temperature_K": 300.0,
+                                          "thermal.reference_temperature_K": 204.5})
+    model = DumbbellModel(scn)
+    y = model.initial_state()
+    p = model.p
+    l_rest = scn.tether.length_m * (1 + p.xi_thermal * (y[8] - p.t_ref))
+    assert y[I_L] > l_rest > scn.tether.length_m + 30.0
+    assert abs(model.rhs(0.0, y)[I_LD]) < 1e-9

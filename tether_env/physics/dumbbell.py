@@ -473,14 +473,18 @@ class DumbbellModel(TetherModel):
         L = scn.tether.length_m
         mstar = mass_properties(L, p)[5]
         l0 = L
+        T0 = th.initial_temperature(scn, self.tp)
         if not self.rigid and scn.tether.initial_stretch == "equilibrium":
-            # EA/L (l0 - L) = m* l0 phidot^2 - dV_grav/dl  (the quasi-static tension of the spin)
+            # spring(l0) = m* l0 phidot^2 - dV_grav/dl  (the quasi-static tension of the spin), the
+            # spring measured from the thermal rest length at T0 (which differs from L when the
+            # initial temperature is not T_ref)
+            l_rest = L * (1.0 + p.xi_thermal * (T0 - p.t_ref)) if p.thermal else L
+
             def residual(l):
                 g_l = gravity_forces(R, alpha0, l, L, p)[2]
-                return p.ea / L * (l - L) - (mstar * l * phid**2 + g_l)
+                return spring_tension(l, T0, L, p) - (mstar * l * phid**2 + g_l)
 
-            l0 = brentq(residual, L, 1.5 * L, xtol=1e-12, rtol=1e-15)
-        T0 = th.initial_temperature(scn, self.tp)
+            l0 = brentq(residual, min(L, l_rest), 1.5 * L, xtol=1e-12, rtol=1e-15)
         return np.array([R, self._nu0, alpha0, l0, Rd, thd, scn.tether.alphadot0_rad_s, 0.0, T0,
                          L, 0.0, 0.0])
 
