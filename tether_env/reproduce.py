@@ -303,16 +303,26 @@ def fig12_13_xi(rep: Report, bar) -> None:
     plt = _plt()
     xis = np.linspace(-1e-5, 2e-5, 4 if rep.quick else 7)
     data = {}
+    # the drag area of the element's current length (physics.md) and, to show why the sign of
+    # Fig. 12a differs, of its unstrained length (model.tether_drag_length)
     for kind in ("dumbbell", "lumped"):
         for xi in xis:
             data[kind, xi] = _run("paper_thermal", {"model.kind": kind, "thermal.expansion_coefficient_per_K": xi})
             bar()
+            data[kind, xi, "unstrained"] = _run("paper_thermal", {
+                "model.kind": kind, "thermal.expansion_coefficient_per_K": xi,
+                "model.tether_drag_length": "unstrained"})
+            bar()
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
     fits = {}
+    slopes_unstrained = {}
     for kind in ("dumbbell", "lumped"):
         e = np.array([data[kind, x].summary["e_min"] for x in xis])
         tmax = np.array([data[kind, x].summary["max_tension_N"] for x in xis])
+        e_u = np.array([data[kind, x, "unstrained"].summary["e_min"] for x in xis])
+        slopes_unstrained[kind] = float(np.polyfit(xis, e_u, 1)[0])
         ax[0].plot(xis * 1e6, e, "o-", label=kind)
+        ax[0].plot(xis * 1e6, e_u, "s--", label=f"{kind}, unstrained drag area")
         ax[1].plot(xis * 1e6, tmax, "o-", label=kind)
         slope, icpt = np.polyfit(xis, e, 1)
         r2 = 1 - np.sum((e - (slope * xis + icpt)) ** 2) / np.sum((e - e.mean()) ** 2)
@@ -336,7 +346,10 @@ def fig12_13_xi(rep: Report, bar) -> None:
         rep.claims.append(Claim(
             "V.B, Fig. 12a", f"eccentricity rises with xi ({kind})", "rises", "-",
             "rises" if slope > 0 else "falls", "reproduced" if slope > 0 else "differs (opposite sign)",
-            "see Fig. 10's row: the lengthened hot tether dips deeper in our models"))
+            "the paper's mechanism (more inertia, slower spin, slower probe airspeed) is there, but the "
+            "hot tether's longer elements also catch more drag (area from the current length, physics.md), "
+            "which wins; with the unstrained drag area (model.tether_drag_length) the slope is "
+            f"{slopes_unstrained[kind]:+.3g} per 1/K"))
         rep.claims.append(Claim(
             "V.B, Fig. 12b", f"maximum tension roughly quadratic in xi ({kind})", "quadratic", "-",
             f"rms residual quadratic {res_q:.0f} N, linear {res_l:.0f} N",
@@ -429,8 +442,8 @@ def fig15_emissivity(rep: Report, bar) -> None:
 STUDIES = (fig04_discretization, figs05_07_extensible, figs08_11_lumped, fig10_heating_long, fig12_13_xi,
            fig14_fluxes, fig15_emissivity)
 #: simulations each study runs (for the progress bar)
-_COUNTS_FULL = (12, 2, 2, 2, 14, 0, 5)
-_COUNTS_QUICK = (6, 2, 2, 2, 8, 0, 3)
+_COUNTS_FULL = (12, 2, 2, 2, 28, 0, 5)
+_COUNTS_QUICK = (6, 2, 2, 2, 16, 0, 3)
 
 
 def reproduce(out_dir: str | Path = "docs/reproduction", quick: bool = False, progress: bool = True) -> Path:

@@ -175,6 +175,11 @@ class ModelConfig:
     kind: str = spec("kind", choices=("rigid", "dumbbell", "lumped"))
     n_elements: int = spec("n_elements", lo=1, hi=1000, doc="dumbbell drag/thermal elements")
     n_masses: int = spec("n_masses", lo=3, hi=500, doc="lumped masses incl. probe and orbiter")
+    tether_drag_length: str = spec(
+        "tether_drag_length", choices=("stretched", "unstrained"), default="stretched",
+        doc="length in a tether element's drag area d L |sin|: its current (stretched, thermally "
+            "expanded) length (physics.md) or its unstrained length at T_ref (a reading of the "
+            "paper's A_j; it reverses the sign of Fig. 12a's trend, see docs/reproduction)")
     end_body_tether_drag: bool = spec(
         "end_body_tether_drag", default=False,
         doc="lumped: give end bodies half of their segment's drag (eq. 22 read literally: no)")

@@ -66,13 +66,29 @@ def test_fig12a_final_eccentricity_is_linear_in_xi(xi_sweep):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "Fig. 12a's direction does not reproduce: in both our dumbbell and lumped models a hotter, "
-    "longer tether dips deeper after periapsis and brakes more, so e FALLS with xi "
-    "(lumped: ~ -2e-4 per 1e-5/K). Early in the pass the paper's mechanism (more inertia, less drag) "
-    "is visible, then reversed. Reported in the issue note and docs/reproduction/report.md."))
+    "Fig. 12a's direction does not reproduce with physics.md's drag area (the element's current "
+    "length): in both our dumbbell and lumped models a hotter, longer tether catches more drag, which "
+    "outweighs the paper's inertia mechanism, so e FALLS with xi (lumped: ~ -2e-4 per 1e-5/K). With "
+    "the unstrained drag area it rises (next test). Reported in docs/reproduction/report.md."))
 def test_fig12a_final_eccentricity_rises_with_xi(xi_sweep):
     xis, e = xi_sweep
     assert np.polyfit(xis, e, 1)[0] > 0
+
+
+def test_fig12a_rises_with_xi_when_the_drag_area_is_unstrained():
+    """Fig. 12a's direction, and why ours differs. The paper's mechanism (a hotter, longer tether has
+    more inertia, spins slower, and its probe meets the flow slower) is there, but with the drag area
+    of each element's current length (physics.md), the longer hot tether also catches more drag,
+    which wins: e falls with xi. Read the paper's A_j as the unstrained element area
+    (``model.tether_drag_length: unstrained``) and e rises linearly with xi, as in Fig. 12a (lumped:
+    about +3e-4 per 1e-5/K)."""
+    xis = np.array([-1e-5, 0.0, 1e-5, 2e-5])
+    e = np.array([simulate("paper_thermal", {"thermal.expansion_coefficient_per_K": x,
+                                             "model.tether_drag_length": "unstrained"}).summary["e_final"] for x in xis])
+    slope, icpt = np.polyfit(xis, e, 1)
+    r2 = 1.0 - np.sum((e - (slope * xis + icpt)) ** 2) / np.sum((e - e.mean()) ** 2)
+    assert slope > 0 and slope * 3e-5 > 3e-4
+    assert r2 > 0.999
 
 
 def test_fig15_higher_emissivity_lowers_peak_temperature():

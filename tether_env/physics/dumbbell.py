@@ -67,6 +67,7 @@ class DumbbellParams(NamedTuple):
     cd_t: float  # tether drag coefficient
     diameter: float  # tether diameter, m
     elem_frac: np.ndarray  # (2j - 3) / (2n) of the n tether element centres, eq. (6)
+    drag_unstrained: bool  # tether drag area from the unstrained deployed length (model.tether_drag_length)
     thermal: bool  # average-temperature thermal model on
     heat_capacity_per_m: float  # rho_lin * c_m, J/(m K)
     xi_thermal: float  # coefficient of thermal expansion, 1/K
@@ -244,7 +245,8 @@ def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, aux):
             # force on the orbiter along the tether axis (gravity + its drag), for the reel's tension
             f_orb_a = -p.mu * m2 / (r * r * r) * (px * ca + py * sa) + fx * ca + fy * sa
         else:
-            cda = p.cd_t * p.diameter * l / n  # projected area d l / n (eq. 9)
+            # projected area d l / n (eq. 9); l the chord, or the unstrained length if so configured
+            cda = p.cd_t * p.diameter * (ld_dep if p.drag_unstrained else l) / n
             fx, fy, w, sin_t = _drag_on(px, py, vx, vy, rho, cda, ca, sa, True, omega)
             if p.thermal:
                 center[0] = px
@@ -450,6 +452,7 @@ class DumbbellModel(TetherModel):
             cda2=scn.orbiter.drag_coefficient * scn.orbiter.area_m2,
             cd_t=scn.tether.drag_coefficient, diameter=scn.tether.diameter_m,
             elem_frac=(2.0 * j - 3.0) / (2.0 * n),  # eq. (6), OCR fix (physics.md)
+            drag_unstrained=scn.model.tether_drag_length == "unstrained",
             thermal=bool(scn.thermal.enabled),
             heat_capacity_per_m=rho_lin * scn.thermal.specific_heat_J_kg_K,
             xi_thermal=scn.thermal.expansion_coefficient_per_K,

@@ -184,6 +184,7 @@ class LumpedParams(NamedTuple):
     cd_tether: float  # tether drag coefficient C_Dt
     diameter: float  # tether diameter d, m
     end_tether_drag: bool  # end bodies also get half of their segment's drag
+    drag_unstrained: bool  # tether drag area from the unstrained segment length (model.tether_drag_length)
     thermal: bool  # thermal model on (temperatures evolve and strain the springs)
     xi: float  # coefficient of thermal expansion used in the rest length (0 when thermal is off), 1/K
     t_ref: float  # reference temperature of the rest lengths, K
@@ -372,6 +373,8 @@ def rhs_core(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws):
                 qy = pz * mx - px * mz
                 qz = px * my - py * mx
                 proj = math.sqrt((qx * qx + qy * qy + qz * qz) / m2)
+                if p.drag_unstrained:
+                    proj *= rest0 / length
         seg[3, j] = proj
         seg[4, j] = length
 
@@ -715,6 +718,8 @@ def rhs_numpy(y, p, atm, tp, dp, cmd):
     cross = np.cross(seg, vm)
     with np.errstate(divide="ignore", invalid="ignore"):
         proj = np.where(vm2 > 0.0, np.sqrt(np.einsum("ij,ij->i", cross, cross) / vm2), 0.0)
+    if p.drag_unstrained:
+        proj = proj * rest0 / length
     half = 0.5 * proj  # half of each segment's projected length goes to each of its beads
     area_len = np.zeros(n)
     area_len[:-1] += half
@@ -849,6 +854,7 @@ class LumpedModel(TetherModel):
             cd_tether=float(tet.drag_coefficient),
             diameter=float(tet.diameter_m),
             end_tether_drag=bool(mod.end_body_tether_drag),
+            drag_unstrained=mod.tether_drag_length == "unstrained",
             thermal=thermal_on,
             xi=float(scn.thermal.expansion_coefficient_per_K) if thermal_on else 0.0,
             t_ref=t_ref,
