@@ -16,6 +16,10 @@ number of workers. Columns:
   apoapsis itself (km), median and 95th percentile over the captured episodes;
 - *T/strength p95*, *temp p95*: 95th percentile of the peak tension over the breaking strength and
   of the peak temperature (K);
+- *paired vs <first>*: against the first policy named, on the same seeds: ``+wins / -losses``
+  (episodes within limits only with this policy / only with the first) and the exact two-sided
+  McNemar p-value; the paired test is the sharper one, since the seeds (and so the dispersions) are
+  shared;
 - *failures*: count by outcome (``escaped``, ``tether_snapped``, ...), ``apoapsis_beyond_soi`` for
   e < 1 with the apoapsis outside the sphere of influence, and ``over_limits`` for captures that
   crossed a working limit.
@@ -121,16 +125,34 @@ def summarize(rows: list[dict], target_km: float | None) -> dict:
             "wall_s_per_episode": float(np.mean([r["wall_s"] for r in rows])) if n else None}
 
 
+def paired(base: list[dict], other: list[dict]) -> dict:
+    """Paired comparison of within-limits outcomes on the same seeds (rows in seed order): episodes
+    only ``other`` flies within limits (wins), only ``base`` does (losses), and the exact two-sided
+    McNemar p-value (binomial test on the discordant pairs, scipy.stats.binomtest)."""
+    from scipy.stats import binomtest
+
+    if [r["seed"] for r in base] != [r["seed"] for r in other]:
+        raise ValueError("paired comparison needs the same seeds in the same order")
+    wins = sum(1 for a, b in zip(base, other, strict=True) if b["within_limits"] and not a["within_limits"])
+    losses = sum(1 for a, b in zip(base, other, strict=True) if a["within_limits"] and not b["within_limits"])
+    p = binomtest(wins, wins + losses, 0.5).pvalue if wins + losses else 1.0
+    return {"wins": wins, "losses": losses, "mcnemar_p": float(p)}
+
+
 def table(summaries: dict[str, dict], target_km: float | None) -> str:
     apo = "apoapsis err (km) med / p95" if target_km is not None else "apoapsis (km) med / p95"
-    head = ["policy", "N", "within limits [95% CI]", "captured", apo, "T/strength p95", "temp p95 (K)", "failures"]
+    first = next(iter(summaries), None)
+    head = ["policy", "N", "within limits [95% CI]", f"paired vs {first}: +/- (McNemar p)", "captured", apo,
+            "T/strength p95", "temp p95 (K)", "failures"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name, s in summaries.items():
         lo, hi = s["within_limits_ci95"]
         a = ("-" if s["apoapsis_median_km"] is None else f"{s['apoapsis_median_km']:.3g} / {s['apoapsis_p95_km']:.3g}")
         temp = "-" if s["peak_temperature_p95_K"] is None else f"{s['peak_temperature_p95_K']:.0f}"
         fails = ", ".join(f"{k} {v}" for k, v in s["failures"].items()) or "none"
-        lines.append(f"| {name} | {s['episodes']} | {s['within_limits_rate']:.3f} [{lo:.3f}, {hi:.3f}] | "
+        pv = s.get("paired")
+        pcol = "-" if not pv else f"+{pv['wins']} / -{pv['losses']} ({pv['mcnemar_p']:.2g})"
+        lines.append(f"| {name} | {s['episodes']} | {s['within_limits_rate']:.3f} [{lo:.3f}, {hi:.3f}] | {pcol} | "
                      f"{s['capture_rate']:.3f} | {a} | {s['peak_tension_over_strength_p95']:.3f} | {temp} | {fails} |")
     return "\n".join(lines)
 
@@ -173,6 +195,8 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
     target = build_config(scenario=scenario, model=model).target_apoapsis_m
     target_km = None if target is None else target * 1e-3
     summaries = {p: summarize(rows[p], target_km) for p in policies}
+    for p in policies[1:]:  # each against the first policy named (the baseline), same seeds
+        summaries[p]["paired"] = {"vs": policies[0], **paired(rows[policies[0]], rows[p])}
     return {"scenario": scenario, "dispersions": dispersions, "model": model, "ctrl_dt_s": ctrl_dt,
             "seeds": [seeds[0], seeds[-1]], "episodes": len(seeds), "workers": workers, "wall_s": wall,
             "target_apoapsis_km": target_km, "summaries": summaries, "rows": rows, "trajectories": trajectories}

@@ -13,13 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.evaluate import eval_seeds, evaluate, wilson
+from agents.evaluate import eval_seeds, evaluate, paired, wilson
 from agents.policies import PRETRAINED, make_policy, run_episode
 from tether_env.envs import EVAL_SEEDS
 from tether_env.envs.aerocapture import TetherAerocaptureEnv
 
 ROOT = Path(__file__).resolve().parents[2]
-SHIPPED = PRETRAINED / "ppo_rate_lumped"
 
 
 @pytest.fixture(scope="module")
@@ -95,6 +94,19 @@ def test_wilson_interval():
     assert wilson(0, 10)[0] == 0.0
 
 
+def test_paired_comparison_counts_discordant_seeds_and_mcnemar_p():
+    """wins/losses are the seeds where only one of the two policies stays within limits; the exact
+    McNemar p of 7 wins against 1 loss is 2 * P(Binomial(8, 1/2) <= 1) = 2 * 9 / 256."""
+    base = [{"seed": k, "within_limits": k in (0, 1, 2, 3)} for k in range(20)]
+    other = [{"seed": k, "within_limits": k in (1, 2, 3) or 10 <= k < 17} for k in range(20)]
+    r = paired(base, other)
+    assert (r["wins"], r["losses"]) == (7, 1)
+    assert r["mcnemar_p"] == pytest.approx(2 * 9 / 256, rel=1e-12)
+    assert paired(base, base) == {"wins": 0, "losses": 0, "mcnemar_p": 1.0}
+    with pytest.raises(ValueError, match="same seeds"):
+        paired(base, other[::-1])
+
+
 def strip(res):
     return {p: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows] for p, rows in res["rows"].items()}
 
@@ -161,13 +173,16 @@ def test_config_rejects_unknown_keys(tmp_path):
 
 
 # --- the shipped agent -----------------------------------------------------------------------------
-@pytest.mark.skipif(not (SHIPPED / "config.yaml").exists(), reason="no shipped agent under agents/pretrained/")
-def test_shipped_agent_loads_and_evaluates():
-    pol = make_policy(f"ppo:{SHIPPED}")
-    env = TetherAerocaptureEnv(model="lumped", ctrl_dt_s=pol.ctrl_dt, dispersions="nominal")
+@pytest.mark.parametrize("name", ["ppo_rate_lumped", "ppo_tension_lumped"])
+def test_shipped_agent_loads_and_evaluates(name):
+    shipped = PRETRAINED / name
+    if not (shipped / "config.yaml").exists():
+        pytest.skip(f"no shipped agent {name} under agents/pretrained/")
+    pol = make_policy(f"ppo:{shipped}")
+    env = TetherAerocaptureEnv(model="lumped", action_mode=pol.mode, ctrl_dt_s=pol.ctrl_dt, dispersions="nominal")
     # the observation rebuilt from the measurements is the environment's own
     obs, _ = env.reset(seed=int(EVAL_SEEDS[0]))
     np.testing.assert_allclose(pol.observation(env.unwrapped.measurements()), obs, rtol=1e-6, atol=1e-6)
-    res = evaluate([f"ppo:{SHIPPED}"], episodes=2, workers=1)
-    s = res["summaries"][f"ppo:{SHIPPED}"]
+    res = evaluate([f"ppo:{shipped}"], episodes=2, workers=1)
+    s = res["summaries"][f"ppo:{shipped}"]
     assert s["episodes"] == 2 and 0.0 <= s["within_limits_rate"] <= 1.0

@@ -93,13 +93,13 @@ def test_free_tether_conserves_momentum_and_closes_the_energy_balance(winding_te
     had): the change is round-off, here relative both to the total momentum and to the internal
     momentum scale ``sum m |v - v_cm|``.
 
-    Energy (:mod:`tether_env.physics.deployer`): ``W_reel`` = -int T x (drum surface speed) dt.
+    Energy (:mod:`tether_env.physics.deployer`): ``W_reel`` = -int T x (capstan surface speed) dt.
     The exact balance is ``d(KE + E_el + E_stowed) = W_reel - creep - mass transfer`` plus the small
     inelastic jumps of the splits and merges; the creep loss where the tether's strain changes on
-    the capstan is ``EA (eps - eps_w)^2 / 2`` per metre, both ways. Wound unstrained (T_w = 0) the creep is ``T eps / 2`` per metre, ~0.4 % of the
-    reel work at these tensions (the residual against the work alone, reported); wound at 2500 N,
-    near the tension it runs at here (1.8-4 kN), it is ~0.01 % and the literal balance closes well
-    inside 0.1 %. With every term the balance closes to the integration (trapezoid) error.
+    the capstan is ``EA (eps - eps_w)^2 / 2`` per metre, both ways. Stowed unstrained (T_w = 0) the
+    creep is ``T eps / 2`` per metre, ~0.7 % of the reel work here (the residual against the work
+    alone, reported); wound at 2500 N, near the 1.8-4 kN it runs at, it is ~0.03 % and the literal
+    balance closes inside 0.1 %. With every term the balance closes to the integration error.
     """
     model, y = _free_model(winding_tension_N)
     p_remesh = model.p

@@ -5,15 +5,18 @@ TetherAerocapture-v0:
     ctrl_dt_s: 10.0
     dispersions: nominal
     observation: measured
+    reward_weights:
+      tension: 5.0
+      temperature: 10.0
   n_envs: 16
-  n_timesteps: 100000
+  n_timesteps: 1000000
   policy: MlpPolicy
   policy_kwargs:
     net_arch:
     - 64
     - 64
     activation_fn: tanh
-    log_std_init: -0.5
+    log_std_init: -1.5
   normalize:
     norm_obs: true
     norm_reward: true
@@ -26,10 +29,10 @@ TetherAerocapture-v0:
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
-  eval_freq: 20000
-  n_eval_episodes: 64
+  eval_freq: 50000
+  n_eval_episodes: 128
   eval_seed_base: 900000000
   checkpoint_freq: 100000
 _run:
-  seed: 0
-  config: configs/ppo/rate_lumped.yaml
+  seed: 1
+  config: configs/ppo/rate_lumped_limits.yaml
