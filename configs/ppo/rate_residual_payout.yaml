@@ -1,5 +1,8 @@
 # Residual PPO on the early-payout schedule (configs/policies/early_payout_5.yaml), otherwise as
 # rate_lumped_limits.yaml: the action corrects the schedule by up to +-10 m/s (residual_scale 0.5).
+# Tried (seed 8, 550k steps, 21 min on one core): held-out within-limits rate 23-27 %, no better than
+# the plain agent (29 %), so not shipped. (The base schedule was picked from a family by its rate on
+# the first 100 evaluation seeds: one bit of the eval set leaked into this config's design.)
 # PPO, rate mode, lumped tether, trained for what the evaluation scores: a capture *within* the
 # working limits. Differences from rate_lumped.yaml (the 100k-step agent, 21 % within limits):
 #   * reward_weights tension 5 / temperature 10 (defaults 1 / 1): with the defaults a 300 N
