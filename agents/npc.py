@@ -18,8 +18,9 @@ minimises::
 on a coarse grid of ``n_grid`` speeds, then refines by bisection of the bracketing interval around the
 best grid point (``n_refine`` steps); when the constraint is inactive this is the secant/bisection
 root-finding of e(u) = e_target in the classic NPC. Each prediction is one numba call per 2 s of
-flight (RK4 at 0.4 s, 10 drag elements: ~3 ms a prediction; 0.2 s and 40 elements made the same
-decisions on the first 12 evaluation seeds at 3x the cost), and a decision costs ~9 predictions.
+flight (RK4 at 0.4 s, 10 drag elements: ~3 ms a prediction; 0.2 s and 40 elements gave the same
+outcomes and eccentricities on the first 12 evaluation seeds, peak tensions within 11 N, at ~3x the
+cost), and a decision costs ~9 predictions.
 
 **State estimate** (a documented approximation; the policy sees only the measurements):
 
@@ -58,8 +59,9 @@ class NPC(Policy):
     """Numerical predictor-corrector (module docstring). Parameters: decision period (s), target exit
     eccentricity, tension margin (fraction of the working limit), grid and refinement sizes, the
     predictor's RK4 step (s) and the probe altitude (km) above which, outbound, the pass is over;
-    ``n_elements``: drag elements of the on-board dumbbells (10: the same decisions as 40 on the
-    first 12 evaluation seeds, at half the cost; paper Fig. 4: five already represent the drag)."""
+    ``n_elements``: drag elements of the on-board dumbbells (10: the same outcomes as 40 on the
+    first 12 evaluation seeds, one peak tension 11 N apart, at half the cost; paper Fig. 4: five
+    already represent the drag)."""
 
     mode = "rate"
     name = "npc"

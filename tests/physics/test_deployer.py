@@ -108,7 +108,8 @@ def test_free_tether_conserves_momentum_and_closes_the_energy_balance(winding_te
     ix = lm.state_index(model.n_max)
     dt = model.default_dt()
     rho = model.p.rho_lin
-    ea, eps_w = model.dp.ea_N, model.dp.winding_strain
+    ea = model.dp.ea_N
+    eps_w = model.dp.winding_tension_N / ea
 
     def mech(y):
         return model.kinetic_energy(y) + model.elastic_energy(y) + model.stowed_elastic_energy(y)
@@ -431,7 +432,7 @@ def test_dumbbell_reel_energy_balance_and_momentum(kind, winding_tension_N, grav
 
     model = DumbbellModel(load_scenario("paper_calibrated", {"model.kind": kind, **REEL, "atmosphere.density_scale": 0,
                                                              "deployer.winding_tension_N": winding_tension_N}))
-    eps_w = model.dp.winding_strain
+    eps_w = model.dp.winding_tension_N / model.dp.ea_N
     y = model.initial_state()
     if not gravity:
         model.p = model.p._replace(mu=0.0)

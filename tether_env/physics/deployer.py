@@ -74,8 +74,7 @@ class DeployerParams(NamedTuple):
     gain_m_s_N: float  # tension mode: reel speed per newton of tension error
     linear_density_kg_m: float  # rho_lin
     ea_N: float  # EA of the tether
-    winding_tension_N: float  # T_w: tension the stowed tether is wound at
-    winding_strain: float  # its strain on the drum, T_w / EA
+    winding_tension_N: float  # T_w: tension the stowed tether is wound at (strain T_w / EA)
 
 
 @njit(cache=True)
@@ -118,10 +117,11 @@ def reel_derivatives(length, speed, command, tension, dp, mode):
     # the shaft power of capstan + spool (module docstring): paying out, the tension times the
     # capstan's surface speed, that of the stowed tether at its winding strain; reeling in, the
     # capstan runs at the arriving tether's speed (strain T / EA) and the spool takes it at T_w
+    eps_w = dp.winding_tension_N / dp.ea_N
     if speed >= 0.0:
-        return speed, acc, -tension * speed * (1.0 + dp.winding_strain)
+        return speed, acc, -tension * speed * (1.0 + eps_w)
     eps = max(tension, 0.0) / dp.ea_N
-    return speed, acc, -tension * speed * (1.0 + eps) + dp.winding_tension_N * speed * (eps - dp.winding_strain)
+    return speed, acc, -tension * speed * (1.0 + eps) + dp.winding_tension_N * speed * (eps - eps_w)
 
 
 def from_config(cfg, tether) -> DeployerParams:
@@ -133,14 +133,13 @@ def from_config(cfg, tether) -> DeployerParams:
         max_speed_m_s=cfg.max_speed_m_s,
         max_accel_m_s2=cfg.max_acceleration_m_s2, tau_s=cfg.servo_time_constant_s,
         gain_m_s_N=cfg.tension_gain_m_s_per_N, linear_density_kg_m=tether.linear_density_kg_m,
-        ea_N=tether.axial_stiffness_N, winding_tension_N=cfg.winding_tension_N,
-        winding_strain=cfg.winding_tension_N / tether.axial_stiffness_N)
+        ea_N=tether.axial_stiffness_N, winding_tension_N=cfg.winding_tension_N)
 
 
 def stowed_elastic_energy(deployed_length_m: float, dp: DeployerParams) -> float:
     """Elastic energy of the stowed tether wound at ``T_w``: ``EA eps_w^2 / 2`` per metre, J."""
     stowed = max(dp.total_length_m - deployed_length_m, 0.0)
-    return 0.5 * dp.winding_tension_N * dp.winding_strain * stowed
+    return 0.5 * dp.winding_tension_N * (dp.winding_tension_N / dp.ea_N) * stowed
 
 
 def command_limits(dp: DeployerParams, mode: int, strength_N: float) -> tuple[float, float]:

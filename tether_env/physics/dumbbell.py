@@ -181,6 +181,13 @@ def _drag_on(px, py, vx, vy, rho, cda, ax, ay, use_sin, omega):
 
 
 @njit(cache=True)
+def _axial_acceleration(R, Rd, thd, Rdd, thdd, er_a, et_a, xi, l, ld_dd, phid):
+    """Inertial acceleration along the tether axis e_a of the point R e_r + xi l e_a (polar
+    kinematics; ``er_a``, ``et_a`` the components of e_r, e_t along e_a, ``ld_dd`` = lddot)."""
+    return (Rdd - R * thd * thd) * er_a + (R * thdd + 2.0 * Rd * thd) * et_a + xi * (ld_dd - l * phid * phid)
+
+
+@njit(cache=True)
 def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, aux):
     """dy/dt of the dumbbell, written into ``dydt``.
 
@@ -279,15 +286,14 @@ def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, aux):
     # would make the tension servo an algebraic loop), so that tension is quasi-static in l
     ldd = 0.0 if p.rigid else l * phid * phid + (q_l - mstar_dot * ld) / mstar
     # The tension the reel feels is the tether's at the ORBITER END, from the orbiter's equation
-    # of motion along the tether axis (m2 a = F - T e_a), not the spring's mean tension: for the
+    # of motion along the tether axis (m2 a = F - T e_a, as end_tensions), not the spring's mean tension: for the
     # massive tether they differ by the tether's own inertial and gravity-gradient load (~1 %
     # here). It is also the force whose power is the energy the reel takes out: with m* varying,
     # d(KE + V)/dt = -T_orbiter v_reel (+ the strain term of the rest length), see the deployer
     # tests; the spring tension overstates the reel's work by ~1 %.
     er_a = cr * ca + sr * sa
     et_a = -sr * ca + cr * sa
-    acc_a = (Rdd - R * thd * thd) * er_a + (R * thdd + 2.0 * Rd * thd) * et_a + c2 * (ldd - l * phid * phid)
-    t_reel = f_orb_a - m2 * acc_a
+    t_reel = f_orb_a - m2 * _axial_acceleration(R, Rd, thd, Rdd, thdd, er_a, et_a, c2, l, ldd, phid)
     dl_dep, dv_reel, dw_reel = dep.reel_derivatives(ld_dep, v_reel, cmd[1], t_reel, dp, int(cmd[0]))
 
     dydt[I_R] = Rd
@@ -402,7 +408,7 @@ def end_tensions(y, dydt, p, atm):
         cda = p.cda1 if k == 0 else p.cda2
         x = xi * l
         # inertial acceleration along e_a (polar kinematics of R e_r + x e_a)
-        acc_a = (Rdd - R * thd * thd) * er_a + (R * thdd + 2.0 * Rd * thd) * et_a + xi * (ldd - l * phid * phid)
+        acc_a = _axial_acceleration(R, Rd, thd, Rdd, thdd, er_a, et_a, xi, l, ldd, phid)
         px = R * cr + x * ca
         py = R * sr + x * sa
         vx = Rd * cr - R * thd * sr + xi * ld * ca - x * phid * sa
@@ -440,7 +446,7 @@ class DumbbellModel(TetherModel):
         self.tp = th.params_from_scenario(scn, r0)
         self.dp = dep.from_config(scn.deployer, scn.tether)
         if self.rigid:  # an inextensible tether has no strain, on the drum or off it
-            self.dp = self.dp._replace(ea_N=math.inf, winding_tension_N=0.0, winding_strain=0.0)
+            self.dp = self.dp._replace(ea_N=math.inf, winding_tension_N=0.0)
         rho_lin = scn.tether.linear_density_kg_m
         t_ref = self.tp.reference_temperature_K
         self.p = DumbbellParams(
