@@ -140,7 +140,7 @@ class BatchFlyer:
             _, _, term, trunc, info = env.step(a)
             k += 1
             live = ~done
-            t_max[live] = np.maximum(t_max[live], np.asarray(info["tension_max_N"])[live])
+            t_max[live] = np.maximum(t_max[live], np.asarray(info["tension_peak_N"])[live])
             tm = np.asarray(info["temperature_max_K"], dtype=float)
             temp_max[live] = np.maximum(temp_max[live], np.where(np.isfinite(tm), tm, 0.0)[live])
             for name in costs:

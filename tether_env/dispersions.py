@@ -7,8 +7,10 @@ Each entry perturbs a scenario key (file units) about the scenario's own value:
 key                                 distribution  why
 ==================================  ============  ===================================================
 atmosphere.density_scale            lognormal,    Mars's upper-atmosphere density varies by tens of
-                                    sigma_ln 0.15 percent with season, dust and time of day; this
-                                                  dominates the outcome (docs/physics.md)
+                                    sigma_ln      percent with season, dust and time of day; this
+                                    dispersion.   dominates the outcome (docs/physics.md); the width
+                                    density_      is the scenario's own (default 0.15; benchmark v1
+                                    sigma_ln      sets its own, see its file)
 atmosphere.perturbation             ``gram`` set  Mars-GRAM's density waves: altitude-varying,
 (``gram`` only, instead of          only: GRAM    sigma_ln 0.085 at 60 km, 0.21 at 90 km, 0.31 at
 density_scale)                      profile k or  100 km, correlation exp(-dh / 8.7 km); a pass
@@ -38,7 +40,8 @@ thermal.expansion_coefficient_per_K normal,       material scatter
   fresh sample of the model fitted to the profiles (``perturbation: gauss_markov``,
   ``perturbation_seed`` drawn from ``rng``). Training never sees the real profiles. The seed is drawn
   in either case, so the other keys' draws do not depend on whether the episode is an evaluation.
-* ``hard``: ``nominal`` with the density's sigma_ln 0.25 and the entry radius's sigma 0.5 km.
+* ``hard``: ``nominal`` with the density's sigma_ln ``dispersion.hard_density_sigma_ln`` (default
+  0.25) and the entry radius's sigma 0.5 km.
 
 Values are clipped to the scenario's allowed ranges where a tail could leave them (emissivity to
 (0, 1], drag coefficients and density scale to >= 0).
@@ -56,8 +59,10 @@ from tether_env.scenario import to_dict
 #: name -> list of (scenario key, kind, parameter); kinds: "lognormal" (sigma of ln), "normal_abs"
 #: (sigma in the key's unit), "normal_rel" (sigma as a fraction of the value), "uniform_abs" (half-width),
 #: "gram" (key atmosphere.perturbation: a Mars-GRAM profile or a fitted-model sample; parameter unused)
-_NOMINAL: list[tuple[str, str, float]] = [
-    ("atmosphere.density_scale", "lognormal", 0.15),
+#: a parameter given as a string names the scenario's own width (``dispersion.<key>``, SI), so a
+#: benchmark can set its dispersion widths in its file (:class:`tether_env.scenario.DispersionConfig`)
+_NOMINAL: list[tuple[str, str, float | str]] = [
+    ("atmosphere.density_scale", "lognormal", "dispersion.density_sigma_ln"),
     ("approach.initial_radius_km", "normal_abs", 0.2),
     ("tether.alpha0_deg", "normal_abs", 1.0),
     ("tether.alphadot0_rad_s", "normal_rel", 0.01),
@@ -67,8 +72,8 @@ _NOMINAL: list[tuple[str, str, float]] = [
     ("thermal.emissivity", "uniform_abs", 0.05),
     ("thermal.expansion_coefficient_per_K", "normal_abs", 1e-6),
 ]
-_WIDER = {"atmosphere.density_scale": 0.25, "approach.initial_radius_km": 0.5}
-DISPERSIONS: dict[str, list[tuple[str, str, float]]] = {
+_WIDER = {"atmosphere.density_scale": "dispersion.hard_density_sigma_ln", "approach.initial_radius_km": 0.5}
+DISPERSIONS: dict[str, list[tuple[str, str, float | str]]] = {
     "none": [],
     "nominal": _NOMINAL,
     "gram": [("atmosphere.perturbation", "gram", 0.0) if key == "atmosphere.density_scale" else (key, kind, par)
@@ -90,6 +95,19 @@ _BOUNDS = {
 
 def names() -> list[str]:
     return list(DISPERSIONS)
+
+
+def width(scenario, par: float | str) -> float:
+    """A table parameter's value for ``scenario``: a number as it stands, a ``"dispersion.<key>"``
+    string read from the scenario's ``dispersion`` section."""
+    if isinstance(par, str):
+        section, key = par.split(".")
+        obj = getattr(scenario, section)
+        for f in __import__("dataclasses").fields(obj):
+            if f.metadata["key"] == key:
+                return float(getattr(obj, f.name))
+        raise KeyError(par)  # pragma: no cover - table is static
+    return float(par)
 
 
 def draw(name: str, rng: np.random.Generator, scenario, eval_index: int | None = None
@@ -118,6 +136,7 @@ def draw(name: str, rng: np.random.Generator, scenario, eval_index: int | None =
             continue
         section, field = key.split(".")
         base = float(raw[section][field])
+        par = width(scenario, par)
         if kind == "lognormal":
             value = base * math.exp(rng.normal(0.0, par))
         elif kind == "normal_abs":

@@ -302,6 +302,18 @@ class IntegratorConfig:
 
 
 @dataclass(frozen=True)
+class DispersionConfig:
+    """The scenario's own widths for the dispersion sets of :mod:`tether_env.dispersions` (the
+    uncertainty a benchmark is designed around belongs to the benchmark). Optional section: the
+    defaults are the sets' original widths."""
+
+    density_sigma_ln: float = spec("density_sigma_ln", lo=0.0, hi=1.0, default=0.15,
+                                   doc="sigma of ln(atmosphere.density_scale) in the 'nominal' set")
+    hard_density_sigma_ln: float = spec("hard_density_sigma_ln", lo=0.0, hi=1.0, default=0.25,
+                                        doc="sigma of ln(atmosphere.density_scale) in the 'hard' set")
+
+
+@dataclass(frozen=True)
 class RunConfig:
     """How long to run and what to record."""
 
@@ -340,6 +352,7 @@ class Scenario:
     run: RunConfig
     deployer: DeployerConfig
     mission: MissionConfig
+    dispersion: DispersionConfig
     name: str = "scenario"
     source: str = "<dict>"
     #: the validated mapping in file units, kept so overrides start from the file's own values
@@ -369,10 +382,11 @@ _SECTIONS: dict[str, type] = {
     "run": RunConfig,
     "deployer": DeployerConfig,
     "mission": MissionConfig,
+    "dispersion": DispersionConfig,
 }
 
 #: sections a file may leave out (every key has a default)
-_OPTIONAL_SECTIONS = {"deployer", "mission"}
+_OPTIONAL_SECTIONS = {"deployer", "mission", "dispersion"}
 
 
 def _coerce(value: Any, typ: type, meta: dict, where: str) -> Any:

@@ -19,17 +19,25 @@
 #      carry the capture impulse, docs/physics.md), with the working limit at 90 % of the breaking
 #      strength (v0: 80 %): a 1.11 safety factor on a single-use tether for one pass, where the
 #      tension is measured at the reel (the load cell) and the servo can act on it.
-#   4. Dispersions: v0's "nominal" set unchanged (density lognormal sigma 0.15, entry 0.2 km,
-#      libration 1 deg / 1 %, drag coefficients 5 %, emissivity +-0.05, xi 1e-6/K); tiers "hard"
-#      (wider) and "gram" (Mars-GRAM altitude-varying profiles) are tabulated beside it.
+#   4. Dispersions: v0's "nominal" set (entry 0.2 km, libration 1 deg / 1 %, drag coefficients 5 %,
+#      emissivity +-0.05, xi 1e-6/K) with the density's lognormal sigma 0.10 (v0: 0.15): the 1-sigma
+#      scatter of Mars-GRAM's own density at the altitudes the probe flies through (sigma of
+#      ln(rho / mean) 0.085 at 60 km, 0.13 at 70 km, tether_env/data/mars_gram), i.e. a mission that
+#      knows its arrival season and local time and carries the atmosphere's weather as its
+#      uncertainty. At 0.15 the ceiling was 0.835 (the feasible ln-density window, about -0.20 ..
+#      +0.22, is +-1.4 sigma there): no policy could be told apart from another above that. Tiers
+#      "hard" (sigma 0.25, entry 0.5 km) and "gram" (Mars-GRAM altitude-varying profiles) are
+#      tabulated beside it.
 #   5. Step: integrator.step_fraction 0.125 (v0: the project default 0.75, capped at 0.1 s). RK4
 #      near its stability limit damps the tether's highest axial modes, so the default step
 #      under-reads the tension peaks that the working limit is about (2.6 % on a hold-then-pay-out
-#      schedule at 25 m/s, 3.8 % on a pay-out-then-reel-in one). 0.25 was not enough: the ceiling's
-#      first run found optima (hold, then full 50 m/s pay-out) reading 1.8 % low against 0.0625.
-#      At 0.125 (dt 0.017 s, 59 RK4 substeps per 1 s control step) they read within 0.05 %; the
-#      schedules of tests/envs/test_benchmark_v1.py are re-flown at 0.0625 there, and the ceiling
-#      tool re-flies every per-seed optimum at 0.0625 and reports the ratio. It costs ~6x v0's step.
+#      schedule at 25 m/s, 3.8 % on a pay-out-then-reel-in one). The environment checks the limit on
+#      the control step's peak over every integration step (docs/physics.md, section 8): read only
+#      at the 1 s control steps, optima hid spikes up to 6 % above the sampled maximum. At 0.125
+#      (dt 0.017 s, 59 RK4 substeps per 1 s control step) the peaks read within 0.4 % of 0.03125
+#      (0.25: up to 3.5 % low); tests/envs/test_benchmark_v1.py re-flies such schedules at 0.03125,
+#      and the ceiling tool re-flies every per-seed optimum there and reports the ratio. It costs
+#      ~6x v0's step.
 base: control_benchmark.yaml
 name: control_benchmark_v1
 approach:
@@ -42,3 +50,5 @@ mission:
   tension_limit_fraction: 0.9      # working tension limit 7.66 kN (the tether snaps at 8.51 kN), see 3.
 integrator:
   step_fraction: 0.125             # converged tension peaks (see 5.)
+dispersion:
+  density_sigma_ln: 0.10           # the main tier's density scatter (see 4.)

@@ -176,14 +176,19 @@ def test_rgb_array_rendering():
 
 
 def test_docstring_dispersion_table_matches_the_dispersion_sets():
-    from tether_env.dispersions import DISPERSIONS
+    from tether_env.dispersions import DISPERSIONS, width
+    from tether_env.scenario import load_scenario
 
     doc = TetherAerocaptureEnv.__doc__
     fmt = {"lognormal": "sigma of ln {:g}", "normal_abs": "sigma {:g}", "normal_rel": "sigma {:g} %",
            "uniform_abs": "+-{:g}"}
+    v0, v1 = load_scenario("control_benchmark"), load_scenario("control_benchmark_v1")
     for key, kind, par in DISPERSIONS["nominal"]:
         row = next(line for line in doc.splitlines() if key in line and line.strip().startswith("|"))
-        assert fmt[kind].format(par * 100 if kind == "normal_rel" else par) in row, (key, row)
+        p0 = width(v0, par)
+        assert fmt[kind].format(p0 * 100 if kind == "normal_rel" else p0) in row, (key, row)
+        if isinstance(par, str):  # a width the scenario sets: v1's is named in the row too
+            assert f"{par.split('.')[1]}``; {width(v1, par):g} in v1" in row, (key, row)
 
 
 def test_model_interface_fallback_gives_the_same_episode(monkeypatch):

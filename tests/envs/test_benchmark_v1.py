@@ -1,12 +1,15 @@
 """Benchmark v1 (configs/scenarios/control_benchmark_v1.yaml): its constraint does not depend on the
 integrator step, and the ceiling tool's search is deterministic and finds what it should.
 
-The working tension limit is what a policy is scored on; RK4 near its stability limit damps the
-tether's highest axial modes and under-reads the peaks. At v1's step (integrator.step_fraction 0.125)
-the environment's peak tension must be within 0.5 % of the converged value (step_fraction 0.0625;
-0.0625 and 0.03125 agree to ~0.05 %) on the kinds of schedules the benchmark is about: passive, the
-best single schedule's shape (hold, then ramp to a pay-out), pay out then reel in through the
-pulse, and reel reversals at the acceleration limit."""
+The working tension limit is what a policy is scored on. Two things can make it depend on the
+integrator step: RK4 near its stability limit damps the tether's highest axial modes and
+under-reads the peaks, and a tension read only at the control steps misses the spikes between
+them (by up to 6 % on the ceiling's optima: the limit is checked on every integration step's
+tension, ``info["tension_peak_N"]``). At v1's step (integrator.step_fraction 0.125) the
+environment's peak tension must be within 0.5 % of the converged value (step_fraction 0.03125) on
+the kinds of schedules the benchmark is about: passive, the best single schedule's shape (hold,
+then ramp to a pay-out), pay out then reel in through the pulse, reel reversals at the
+acceleration limit, and the per-seed optima of the committed ceiling that sit closest to the limit."""
 
 from __future__ import annotations
 
@@ -31,16 +34,46 @@ SCHEDULES = {
 }
 
 
+FINE = 0.03125  # the converged step fraction (0.0625 and 0.03125 agree to ~0.1 %)
+
+
 @pytest.fixture(scope="module")
 def envs():
     return (TetherAerocaptureEnv(scenario="control_benchmark_v1"),
-            TetherAerocaptureEnv(scenario="control_benchmark_v1", overrides={"integrator.step_fraction": 0.0625}))
+            TetherAerocaptureEnv(scenario="control_benchmark_v1", overrides={"integrator.step_fraction": FINE}))
 
 
 def test_v1_steps_at_the_converged_step(envs):
     env, fine = envs
     assert env.unwrapped.cfg.scenario.integrator.step_fraction == 0.125
-    assert fine.unwrapped.cfg.n_substeps > 1.8 * env.unwrapped.cfg.n_substeps  # 118 against 59 substeps
+    assert fine.unwrapped.cfg.n_substeps > 3.6 * env.unwrapped.cfg.n_substeps  # 236 against 59 substeps
+
+
+def test_the_limits_see_every_integration_step():
+    """The control step's tension peak (``info["tension_peak_N"]``, what the working limit and the
+    snap check read) is the largest tension at any integration step of the control step: the same
+    pass flown with one integration step per control step reads, as the largest of its end-of-step
+    tensions over those substeps, the same number."""
+    coarse = TetherAerocaptureEnv(scenario="control_benchmark_v1")
+    n = coarse.unwrapped.cfg.n_substeps
+    fine = TetherAerocaptureEnv(scenario="control_benchmark_v1", ctrl_dt_s=coarse.unwrapped.cfg.sim_dt_s)
+    assert fine.unwrapped.cfg.n_substeps == 1
+    coarse.reset(seed=0)
+    _, info = fine.reset(seed=0)
+    prev = info["tension_max_N"]  # the state a control step starts from is one of its samples
+    zero_c, zero_f = coarse.unwrapped.command_to_action(0.0), fine.unwrapped.command_to_action(0.0)
+    spread = []
+    for _ in range(200):  # through the start of the drag pulse
+        _, _, _, _, ic = coarse.step(zero_c)
+        samples = [prev]
+        for _ in range(n):
+            _, _, _, _, fi = fine.step(zero_f)
+            samples.append(fi["tension_max_N"])
+        prev = samples[-1]
+        assert ic["tension_peak_N"] == pytest.approx(max(samples), rel=1e-9)
+        assert ic["tension_peak_N"] >= ic["tension_max_N"]
+        spread.append(max(samples) - ic["tension_max_N"])
+    assert max(spread) > 0.0  # the peak is not merely the end-of-step value
 
 
 @pytest.mark.parametrize("name", list(SCHEDULES))
@@ -52,13 +85,30 @@ def test_peak_tension_is_converged_at_the_default_step(envs, name):
     assert abs(a["eccentricity"] - b["eccentricity"]) < 1e-4
 
 
+def test_the_committed_optima_closest_to_the_limit_are_converged(envs):
+    """The per-seed optima of the committed ceiling with the smallest tension margins (the ones an
+    optimiser pushed onto the limit) read the same peak at the fine step, within 0.5 %."""
+    import json
+
+    from agents.evaluate import ceiling_file
+
+    rows = json.loads(ceiling_file("control_benchmark_v1", "nominal", "lumped").read_text())["rows"]
+    picks = sorted((r for r in rows if r["feasible"]), key=lambda r: r["best"]["margin_tension"])[:3]
+    fine = TetherAerocaptureEnv(scenario="control_benchmark_v1", dispersions="nominal",
+                                overrides={"integrator.step_fraction": FINE})
+    for r in picks:
+        sched = tuple((float(t), float(v)) for t, v in r["schedule_knots_m_s"])
+        b = fly(fine, sched, seed=r["seed"])
+        assert abs(r["best"]["max_tension_N"] / b["max_tension_N"] - 1.0) < 5e-3, (r["seed"], b["max_tension_N"])
+
+
 def test_the_project_default_step_would_not_be_converged():
     """Why v1 sets the step: at the project default (0.75, capped at 0.1 s) the hold-then-pay-out
-    schedule's peak reads more than 1 % low against the converged value."""
+    schedule's peak reads more than 0.5 % low against the converged value (at 0.25, 0.8 %)."""
     coarse = TetherAerocaptureEnv(scenario="control_benchmark_v1", overrides={"integrator.step_fraction": 0.75})
-    fine = TetherAerocaptureEnv(scenario="control_benchmark_v1", overrides={"integrator.step_fraction": 0.0625})
+    fine = TetherAerocaptureEnv(scenario="control_benchmark_v1", overrides={"integrator.step_fraction": FINE})
     s = SCHEDULES["hold_then_pay_out"]
-    assert fly(coarse, s)["max_tension_N"] < 0.99 * fly(fine, s)["max_tension_N"]
+    assert fly(coarse, s)["max_tension_N"] < 0.995 * fly(fine, s)["max_tension_N"]
 
 
 def test_batch_flyer_lanes_equal_single_episodes(envs):

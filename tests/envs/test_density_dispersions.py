@@ -32,11 +32,36 @@ def test_gram_set_is_nominal_with_the_density_scale_replaced():
     nominal = {k: (kind, par) for k, kind, par in disp.DISPERSIONS["nominal"]}
     gram = {k: (kind, par) for k, kind, par in disp.DISPERSIONS["gram"]}
     assert gram.pop("atmosphere.perturbation")[0] == "gram"
-    assert nominal.pop("atmosphere.density_scale") == ("lognormal", 0.15)
+    assert nominal.pop("atmosphere.density_scale") == ("lognormal", "dispersion.density_sigma_ln")
     assert gram == nominal
     hard = {k: par for k, _, par in disp.DISPERSIONS["hard"]}
-    assert hard["atmosphere.density_scale"] == 0.25 and hard["approach.initial_radius_km"] == 0.5
+    assert hard["atmosphere.density_scale"] == "dispersion.hard_density_sigma_ln"
+    assert hard["approach.initial_radius_km"] == 0.5
     assert len(hard) == len(nominal) + 1
+    # the widths are the scenario's: v0 keeps the sets' original ones, v1 sets its main tier's
+    v0, v1 = load_scenario("control_benchmark"), load_scenario("control_benchmark_v1")
+    assert disp.width(v0, "dispersion.density_sigma_ln") == 0.15
+    assert disp.width(v0, "dispersion.hard_density_sigma_ln") == 0.25
+    assert disp.width(v1, "dispersion.density_sigma_ln") == 0.10
+    assert disp.width(v1, "dispersion.hard_density_sigma_ln") == 0.25
+
+
+def test_the_density_width_is_the_scenarios():
+    """The same seed draws the same standard normal: the ln-density scales with the scenario's sigma."""
+    import math
+
+    v0 = load_scenario("control_benchmark")
+    v1 = v0.replace(**{"dispersion.density_sigma_ln": 0.05})
+    a = disp.draw("nominal", np.random.default_rng(3), v0)
+    b = disp.draw("nominal", np.random.default_rng(3), v1)
+    base = v0.atmosphere.density_scale
+    ra = math.log(a["atmosphere.density_scale"] / base)
+    rb = math.log(b["atmosphere.density_scale"] / base)
+    assert rb == pytest.approx(ra / 3.0, rel=1e-12) and ra != 0.0
+    assert {k: v for k, v in a.items() if k != "atmosphere.density_scale"} == \
+        {k: v for k, v in b.items() if k != "atmosphere.density_scale"}
+    with pytest.raises(ValueError, match="density_sigma_ln"):
+        v0.replace(**{"dispersion.density_sigma_ln": -0.1})
 
 
 def test_gram_draw_picks_profile_k_for_evaluation_and_the_model_for_training():

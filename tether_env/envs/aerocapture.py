@@ -157,7 +157,7 @@ class TetherAerocaptureEnv(gym.Env):
 
     | key | distribution |
     |---|---|
-    | atmosphere.density_scale | lognormal, sigma of ln 0.15 (dominates the outcome) |
+    | atmosphere.density_scale | lognormal, sigma of ln 0.15 (the scenario's ``dispersion.density_sigma_ln``; 0.1 in v1; dominates the outcome) |
     | approach.initial_radius_km | normal, sigma 0.2 km |
     | tether.alpha0_deg | normal, sigma 1 deg |
     | tether.alphadot0_rad_s | normal, sigma 1 % |
@@ -170,7 +170,8 @@ class TetherAerocaptureEnv(gym.Env):
     (``atmosphere.perturbation``): a reset with the k-th evaluation seed (``EVAL_SEED_BASE + k``,
     :func:`eval_index`) flies Mars-GRAM profile ``k mod 200``, any other reset (another seed, or
     none) a sample of the model fitted to the profiles. ``dispersions="hard"`` is nominal with the
-    density's sigma of ln 0.25 and the entry radius's sigma 0.5 km. Evaluate on :data:`EVAL_SEEDS`
+    density's sigma of ln 0.25 (``dispersion.hard_density_sigma_ln``) and the entry radius's sigma
+    0.5 km. Evaluate on :data:`EVAL_SEEDS`
     (seeds from 1e9 up); train on seeds below :data:`EVAL_SEED_BASE`.
 
     ## Episode End
@@ -189,15 +190,17 @@ class TetherAerocaptureEnv(gym.Env):
 
     With ``enforce_limits=False``, 3 and 4 only cost and penalise (the paper studies' convention).
     It is **truncated** (``outcome "time_limit"``) only when ``run.max_time_s`` is reached.
-    Limits are checked at the control steps. Stepping a finished episode raises ``RuntimeError``.
+    The tension is checked against the control step's peak (``tension_peak_N``: the largest
+    tension along the tether at any integration step of the control step, so a spike between two
+    control steps counts), the temperature at the control steps. Stepping a finished episode raises ``RuntimeError``.
 
     ## Info
     Every step: ``outcome`` (None while running), ``success`` (a capture into the bound orbit or the
     target band), ``t_s``, ``command`` (m/s or N), ``action_clipped``, the ``reward_<term>`` and
     ``cost``/``cost_<term>`` entries, and SI read-outs ``eccentricity``, ``apoapsis_m`` (inf while
     unbound), ``periapsis_m``, ``specific_energy_J_kg``, ``cm_altitude_m``, ``probe_altitude_m``,
-    ``tension_max_N``, ``tension_reel_N``, ``deployed_length_m``, ``reel_speed_m_s``,
-    ``temperature_max_K`` (None without the thermal model). At reset: ``dispersion`` (the drawn
+    ``tension_max_N`` (at the step's end), ``tension_peak_N`` (the step's peak: what the limits
+    see), ``tension_reel_N``, ``deployed_length_m``, ``reel_speed_m_s``, ``temperature_max_K`` (None without the thermal model). At reset: ``dispersion`` (the drawn
     values), ``scenario`` and the read-outs. :meth:`measurements` gives the SI measurements keyed
     as :data:`tether_env.policies.MEASUREMENTS`.
 

@@ -95,7 +95,7 @@ INFO_READOUTS = (
     ("eccentricity", K.M_ECCENTRICITY), ("apoapsis_m", K.M_APOAPSIS), ("periapsis_m", K.M_PERIAPSIS),
     ("specific_energy_J_kg", K.M_ENERGY), ("cm_altitude_m", K.M_ALTITUDE),
     ("probe_altitude_m", K.M_PROBE_ALTITUDE), ("tension_max_N", K.M_TENSION_MAX),
-    ("tension_reel_N", K.M_TENSION_REEL), ("deployed_length_m", K.M_DEPLOYED_LENGTH),
+    ("tension_peak_N", K.M_TENSION_PEAK), ("tension_reel_N", K.M_TENSION_REEL), ("deployed_length_m", K.M_DEPLOYED_LENGTH),
     ("reel_speed_m_s", K.M_REEL_SPEED),
 )
 
@@ -275,6 +275,7 @@ def dispersion_zscores(scenario: Scenario, values: dict) -> np.ndarray:
             continue
         section, name = key.split(".")
         base = float(raw[section][name])
+        par = disp.width(scenario, par)
         sigma = {"lognormal": abs(base) * par, "normal_abs": par, "normal_rel": abs(base) * par,
                  "uniform_abs": par}.get(kind, 0.0)
         out[j] = (values[key] - base) / sigma if sigma > 0.0 else 0.0

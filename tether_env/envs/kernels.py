@@ -54,6 +54,7 @@ from tether_env.physics.measure import (  # noqa: F401 - the measurement columns
     M_TENSION_MAX,
     M_TENSION_MIN,
     M_TENSION_ORBITER,
+    M_TENSION_PEAK,
     M_TENSION_PROBE,
     M_TENSION_REEL,
     N_MEAS,
@@ -137,7 +138,8 @@ def post_lanes(idx, ok, m_new, M, k, passed, t_exit, phi, done, outcome, obs, r_
                 M[i, c] = m_new[i, c]
         m = M[i]
         impact = is_impact(m[M_PROBE_ALTITUDE], m[M_ORBITER_ALTITUDE])
-        t_max = m[M_TENSION_MAX]
+        # the limits see the control step's peak (every integration step), not only its end state
+        t_max = m[M_TENSION_PEAK]
         temp = m[M_TEMPERATURE_MAX]  # NaN without the thermal model: every comparison is False
         slack = m[M_TENSION_MIN] <= prm[P_SLACK]
         p, te = track_exit(passed[i], t_exit[i], t, m[M_RADIAL_VELOCITY], m[M_RADIUS], r_start[i])

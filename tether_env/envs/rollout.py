@@ -39,7 +39,7 @@ def run_episode(env, policy: Policy, seed: int | None = None, options: dict | No
         _, r, term, trunc, info = env.step(u.command_to_action(cmd))
         ret += r
         cost += info["cost"]
-        t_max = max(t_max, info["tension_max_N"])
+        t_max = max(t_max, info["tension_peak_N"])
         if info["temperature_max_K"] is not None:
             temp_max = max(temp_max, info["temperature_max_K"])
         if term or trunc:

@@ -331,7 +331,9 @@ def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, aux):
 
 @njit(cache=True)
 def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
-    """Classical RK4, ``n_steps`` steps of ``dt`` in place. ``work``: shape (6, AUX_SIZE).
+    """Classical RK4, ``n_steps`` steps of ``dt`` in place. ``work``: shape (7, AUX_SIZE); row 6,
+    entry 0 accumulates the largest tension at the start of any step (read and reset by
+    :func:`measure_lane`).
     Returns 0, or 1 if the state became non-finite (``y`` then holds the last finite state)."""
     k1 = work[0]
     k2 = work[1]
@@ -345,8 +347,12 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     k3 = k3[:nst]
     k4 = k4[:nst]
     tmp = tmp[:nst]
+    peak = work[6, 0]
     for _ in range(n_steps):
         rhs_kernel(y, p, atm, tp, dp, cmd, k1, aux)
+        # the control step's tension peak at every step's start state (as measure_kernel reads it)
+        ends = end_tensions(y, k1, p, atm)
+        peak = max(peak, ends[0], ends[1], aux[4])
         for i in range(nst):
             tmp[i] = y[i] + 0.5 * dt * k1[i]
         rhs_kernel(tmp, p, atm, tp, dp, cmd, k2, aux)
@@ -362,6 +368,7 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
             if not math.isfinite(tmp[i]):
                 ok = False
         if not ok:
+            work[6, 0] = peak
             return 1
         for i in range(nst):
             y[i] = tmp[i]
@@ -369,6 +376,7 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
         if p.rigid:  # l and ldot track the reel
             y[I_L] = y[I_LDEP]
             y[I_LD] = y[I_VREEL]
+    work[6, 0] = peak
     return 0
 
 
@@ -449,6 +457,7 @@ def measure_kernel(out, y, p, atm, tp, dp, cmd, mu, r_planet, dydt, aux):
     spring = aux[4]
     out[ms.M_TENSION_REEL] = aux[5]
     out[ms.M_TENSION_MAX] = max(t1, t2, spring)
+    out[ms.M_TENSION_PEAK] = out[ms.M_TENSION_MAX]
     out[ms.M_TENSION_MIN] = min(t1, t2) if p.rigid else min(t1, t2, spring)
     out[ms.M_TENSION_PROBE] = t1
     out[ms.M_TENSION_ORBITER] = t2
@@ -479,8 +488,11 @@ def advance_lane(y, dt, n_steps, cmd, args):
 @njit(cache=True)
 def measure_lane(out, y, cmd, args):
     """:func:`measure_kernel` with the per-lane arguments ``args`` and the command ``cmd``."""
-    p, atm, tp, dp, _, mu, r_planet, dydt, aux = args
+    p, atm, tp, dp, work, mu, r_planet, dydt, aux = args
     measure_kernel(out, y, p, atm, tp, dp, cmd, mu, r_planet, dydt, aux)
+    # the peak over the steps since the last measurement (and this state's own), then start afresh
+    out[ms.M_TENSION_PEAK] = max(work[6, 0], out[ms.M_TENSION_MAX])
+    work[6, 0] = -np.inf
 
 
 @njit(cache=True, parallel=True)
@@ -543,7 +555,8 @@ class DumbbellModel(TetherModel):
             t_ref=t_ref,
             t_reel=scn.deployer.reel_temperature_K if scn.deployer.reel_temperature_K is not None else t_ref,
         )
-        self._work = np.zeros((6, AUX_SIZE))
+        self._work = np.zeros((7, AUX_SIZE))
+        self._work[6, 0] = -np.inf  # the tension peak (advance_kernel)
         self._aux = np.zeros(AUX_SIZE)
 
     def lane_args(self) -> tuple:

@@ -343,7 +343,8 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     p, atm, tp, dp : LumpedParams, AtmosphereParams, ThermalParams, DeployerParams
     cmd : (2,) reel command [mode, value], held over the steps
     work : Rk4Work from :func:`make_work`, overwritten (``work.events`` accumulates the number of
-        splits and merges)
+        splits and merges; ``work.peak`` the largest segment tension at the start of any step, N,
+        until :func:`measure_lane` reads and resets it)
 
     Returns
     -------
@@ -362,10 +363,15 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     k = st[3]
     h2 = 0.5 * dt
     h6 = dt / 6.0
+    peak = work.peak[0]
     for _ in range(n_steps):
         for i in range(ns):
             y0[i] = y[i]
         rhs_core(y0, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
+        # the control step's tension peak, sampled at every step (the first stage is the step's
+        # start state): the working limit sees a spike between two control steps
+        for j in range(int(y0[il + 3]) - 1):
+            peak = max(peak, tension[j])
         for i in range(ns):
             acc[i] = k[i]
             yt[i] = y0[i] + h2 * k[i]
@@ -387,6 +393,7 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
         if not math.isfinite(total):
             for i in range(ns):
                 y[i] = y0[i]
+            work.peak[0] = peak
             return 1
         y[il], y[il + 1] = dep.clamp(y[il], y[il + 1], dp)
         ev = remesh(y, p)
@@ -394,6 +401,7 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
             work.events[0] += 1
         elif ev < 0:
             work.events[1] += 1
+    work.peak[0] = peak
     return 0
 
 
@@ -449,6 +457,7 @@ def measure_kernel(out, y, p, atm, tp, dp, cmd, plane_p, plane_q, mu, r_planet, 
         tmin = min(tmin, ten[j])
     out[ms.M_TENSION_REEL] = ten[nseg - 1]
     out[ms.M_TENSION_MAX] = tmax
+    out[ms.M_TENSION_PEAK] = tmax
     out[ms.M_TENSION_MIN] = tmin
     out[ms.M_TENSION_PROBE] = ten[0]
     out[ms.M_TENSION_ORBITER] = ten[nseg - 1]
@@ -496,9 +505,13 @@ def advance_lane(y, dt, n_steps, cmd, args):
 
 @njit(cache=True)
 def measure_lane(out, y, cmd, args):
-    """:func:`measure_kernel` with the per-lane arguments ``args`` and the command ``cmd``."""
-    p, atm, tp, dp, _, plane_p, plane_q, mu, r_planet, dydt, ten, flux = args
+    """:func:`measure_kernel` with the per-lane arguments ``args`` and the command ``cmd``; the
+    tension peak column covers every step since the previous call (:data:`~tether_env.physics.measure.M_TENSION_PEAK`)."""
+    p, atm, tp, dp, work, plane_p, plane_q, mu, r_planet, dydt, ten, flux = args
     measure_kernel(out, y, p, atm, tp, dp, cmd, plane_p, plane_q, mu, r_planet, dydt, ten, flux)
+    # the peak over the steps since the last measurement (and this state's own), then start afresh
+    out[ms.M_TENSION_PEAK] = max(work.peak[0], out[ms.M_TENSION_MAX])
+    work.peak[0] = -np.inf
 
 
 @njit(cache=True, parallel=True)

@@ -63,6 +63,7 @@ class Rk4Work(NamedTuple):
     fluxes: np.ndarray  # (n_max - 1, 6)
     scratch: RhsScratch
     events: np.ndarray  # (2,) int64: splits and merges done by advance_kernel (accumulated)
+    peak: np.ndarray  # (1,): largest segment tension at the start of any step since the last measure_lane, N
 
 
 def vel_offset(n_max):
@@ -100,7 +101,7 @@ def make_scratch(n_max: int) -> RhsScratch:
 def make_work(n_max: int) -> Rk4Work:
     """The preallocated work arrays of :func:`advance_kernel` for up to ``n_max`` beads."""
     return Rk4Work(np.zeros((4, n_state(n_max))), np.zeros(n_max - 1), np.zeros((n_max - 1, 6)),
-                   make_scratch(n_max), np.zeros(2, dtype=np.int64))
+                   make_scratch(n_max), np.zeros(2, dtype=np.int64), np.full(1, -np.inf))
 
 
 def last_rest_length(length_deployed, n_active, p):

@@ -41,7 +41,11 @@ M_REEL_SPEED = 19  # m/s, positive paying out
 M_REEL_WORK = 20  # work done by the reel, J
 M_COS_ALPHA = 21
 M_SIN_ALPHA = 22
-N_MEAS = 23
+# largest tension along the tether at any integration step since the previous measurement (the
+# control step's peak, what the working limit is checked against: a spike between two control
+# steps counts), N; a measurement without a preceding step reads M_TENSION_MAX
+M_TENSION_PEAK = 23
+N_MEAS = 24
 
 #: measurement columns that must be finite in a healthy state (temperatures are NaN without the
 #: thermal model and the apoapsis is infinite for an unbound orbit)
@@ -81,6 +85,7 @@ def measure_python(model, t: float, y: np.ndarray, out: np.ndarray) -> None:
     prof = d.get("tension_profile_N")
     out[M_TENSION_REEL] = d.get("tension_reel_N", d["tension_orbiter_N"])
     out[M_TENSION_MAX] = d["tension_max_N"]
+    out[M_TENSION_PEAK] = d["tension_max_N"]  # no per-step history on this path: the instantaneous value
     out[M_TENSION_MIN] = float(np.nanmin(prof)) if prof is not None else min(d["tension_probe_N"],
                                                                           d["tension_orbiter_N"])
     out[M_TENSION_PROBE] = d["tension_probe_N"]
