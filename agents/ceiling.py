@@ -30,7 +30,10 @@ its outcome, margins (tension, temperature: 1 - peak / limit; apoapsis: 1 - apoa
 top), the episodes used, and for an infeasible seed why: ``escapes_however_flown`` (no schedule
 tried gave a bound orbit without snapping), ``over_tension_limit_however_flown`` (bound orbits
 only above the working tension), ``temperature`` (bound orbits only above the temperature limit),
-``other``. A feasible schedule is re-flown at a fine step (``--verify-step-fraction``, default
+``other``. ``--warm-start FILE`` flies each seed's schedule from an earlier run's result file
+first (one episode; the search goes on as usual if it is not within limits): re-running a tier after
+a change that only moves the limits costs one episode for each seed that stays feasible.
+A feasible schedule is re-flown at a fine step (``--verify-step-fraction``, default
 0.03125 of the RK4 stability limit): the peak tension there tells whether the constraint is
 converged at the environment's own step. Finished seeds are kept: a rerun with the same arguments
 resumes. ``summary.json``, ``ceiling.csv`` and ``ceiling.png`` summarise.
@@ -188,8 +191,12 @@ def _classify(tried: list[dict], cfg) -> str:
 
 
 def optimize_seed(flyer: BatchFlyer, seed: int, budget: int = 240, verify_step_fraction: float | None = 0.03125,
-                  verify_flyer: BatchFlyer | None = None) -> dict:
-    """The best schedule for ``seed`` with its draw known (module docstring); deterministic."""
+                  verify_flyer: BatchFlyer | None = None, warm: np.ndarray | None = None) -> dict:
+    """The best schedule for ``seed`` with its draw known (module docstring); deterministic.
+
+    ``warm``: knots (in [-1, 1] of the top speed) flown first, e.g. this seed's optimum from an
+    earlier run (``--warm-start``); if it is within limits the search stops there (1 episode), else
+    it continues as without it (the warm schedule stays among the candidates)."""
     import cma
 
     t0 = time.perf_counter()
@@ -198,6 +205,13 @@ def optimize_seed(flyer: BatchFlyer, seed: int, budget: int = 240, verify_step_f
     starts = structured_starts(vmax)
     tried: list[dict] = []
     xs: list[np.ndarray] = []
+    if warm is not None:
+        warm = np.clip(np.asarray(warm, dtype=float).reshape(1, N_KNOTS), -1.0, 1.0)
+        r = flyer.fly(warm, [seed])
+        tried.extend(r)
+        xs.extend(warm)
+        if r[0]["feasible"]:
+            starts = starts[:0]
 
     def run(X):
         out = []
@@ -207,12 +221,13 @@ def optimize_seed(flyer: BatchFlyer, seed: int, budget: int = 240, verify_step_f
         xs.extend(np.asarray(X))
         return out
 
-    run(starts)
+    if len(starts):
+        run(starts)
     best = int(np.argmin([r["violation"] for r in tried]))
-    if not tried[best]["feasible"] and budget > len(starts):
+    if not tried[best]["feasible"] and budget > len(tried):
         es = cma.CMAEvolutionStrategy(xs[best], 0.3, {
             "bounds": [-1.0, 1.0], "popsize": POPSIZE, "seed": int(seed % (2**31 - 2)) + 1, "verbose": -9,
-            "maxfevals": budget - len(starts), "tolfun": 1e-12, "tolx": 1e-6})
+            "maxfevals": budget - len(tried), "tolfun": 1e-12, "tolx": 1e-6})
         while not es.stop() and len(tried) + POPSIZE <= budget:
             X = np.asarray(es.ask())
             out = run(X)
@@ -240,7 +255,7 @@ _WORKER: dict = {}
 
 
 def _task(args: tuple) -> dict:
-    scenario, dispersions, model, seed, budget, verify = args
+    scenario, dispersions, model, seed, budget, verify, warm = args
     key = (scenario, dispersions, model, verify)
     if key not in _WORKER:
         flyer = BatchFlyer(scenario, dispersions, model)
@@ -248,7 +263,9 @@ def _task(args: tuple) -> dict:
                 if verify else None)
         _WORKER[key] = (flyer, fine)
     flyer, fine = _WORKER[key]
-    row = optimize_seed(flyer, seed, budget, verify, fine)
+    row = optimize_seed(flyer, seed, budget, verify, fine, warm=warm)
+    if warm is not None:
+        row["warm_started"] = True
     _, info = flyer._env(1).reset(seed=[seed])
     row["dispersion"] = {k: (float(v[0]) if isinstance(v[0], (int, float, np.integer, np.floating)) else str(v[0]))
                          for k, v in info["dispersion"].items() if not k.startswith("_")}
@@ -257,13 +274,28 @@ def _task(args: tuple) -> dict:
 
 def run_ceiling(scenario: str, dispersions: str, seeds: list[int], out: Path, *, model: str = "lumped",
                 budget: int = 240, workers: int = 1, executor: str = "process", address: str | None = None,
-                verify_step_fraction: float | None = 0.03125, progress: bool = True) -> dict:
-    """Optimise every seed not yet in ``out/seeds`` and write the summary (module docstring)."""
+                verify_step_fraction: float | None = 0.03125, progress: bool = True,
+                warm_start: str | Path | None = None) -> dict:
+    """Optimise every seed not yet in ``out/seeds`` and write the summary (module docstring).
+
+    ``warm_start``: a per-seed result file of an earlier run (``--export`` output); each seed's
+    recorded schedule is flown first (:func:`optimize_seed`'s ``warm``). The file's hash is part of
+    the run's settings, so a resumed run uses the same one."""
     out = Path(out)
     seed_dir = out / "seeds"
     seed_dir.mkdir(parents=True, exist_ok=True)
     config = {"scenario": scenario, "dispersions": dispersions, "model": model, "budget": budget,
               "verify_step_fraction": verify_step_fraction, "knot_times_s": KNOT_TIMES.tolist(), "popsize": POPSIZE}
+    warm: dict[int, np.ndarray] = {}
+    if warm_start is not None:
+        import hashlib
+
+        text = Path(warm_start).read_bytes()
+        config["warm_start"] = {"file": str(warm_start), "sha256": hashlib.sha256(text).hexdigest()}
+        for r in json.loads(text)["rows"]:
+            knots = r.get("schedule_knots_m_s")
+            if knots and [float(t) for t, _ in knots] == KNOT_TIMES.tolist():
+                warm[int(r["seed"])] = np.array([float(v) for _, v in knots])
     cfg_file = out / "config.json"
     if cfg_file.exists():
         old = json.loads(cfg_file.read_text())
@@ -272,7 +304,10 @@ def run_ceiling(scenario: str, dispersions: str, seeds: list[int], out: Path, *,
                              "use another --out")
     cfg_file.write_text(json.dumps(config, indent=1))
     todo = [s for s in seeds if not (seed_dir / f"{s}.json").exists()]
-    tasks = [(scenario, dispersions, model, int(s), budget, verify_step_fraction) for s in todo]
+    if warm:
+        vmax = BatchFlyer(scenario, dispersions, model).cfg.command_range[1]
+        warm = {k: v / vmax for k, v in warm.items()}  # m/s -> fraction of this benchmark's top speed
+    tasks = [(scenario, dispersions, model, int(s), budget, verify_step_fraction, warm.get(int(s))) for s in todo]
     t0 = time.perf_counter()
     bar = None
     if progress:
@@ -433,6 +468,9 @@ def main(argv=None) -> int:
     ap.add_argument("--export", default=None,
                     help="also write the per-seed results as one file (e.g. configs/ceiling/<scenario>-<tier>-<model>.json,"
                          " which agents.evaluate reads)")
+    ap.add_argument("--warm-start", default=None, metavar="FILE",
+                    help="a per-seed result file of an earlier run (an --export file): each seed flies its "
+                         "recorded schedule first and stops there if it is within limits")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     try:  # an unknown scenario or a bad key: exit 2 with the message, before any episode
@@ -449,6 +487,12 @@ def main(argv=None) -> int:
         ap.error(f"--workers {args.workers}: must be >= 1")
     if not (0.0 <= args.verify_step_fraction < 1.0):
         ap.error(f"--verify-step-fraction {args.verify_step_fraction}: must be in [0, 1)")
+    if args.warm_start is not None:
+        try:
+            rows = json.loads(Path(args.warm_start).read_text())["rows"]
+            assert isinstance(rows, list)
+        except (OSError, ValueError, KeyError, TypeError, AssertionError) as exc:
+            ap.error(f"--warm-start {args.warm_start}: not a per-seed result file of agents.ceiling ({exc})")
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -458,7 +502,8 @@ def main(argv=None) -> int:
         ap.error(f"--out {out}: not writable ({exc})")
     s = run_ceiling(args.scenario, args.dispersions, eval_seeds(args.seeds), out, model=args.model, budget=args.budget,
                     workers=args.workers, executor=args.executor, address=args.address,
-                    verify_step_fraction=args.verify_step_fraction or None, progress=not args.no_progress)
+                    verify_step_fraction=args.verify_step_fraction or None, progress=not args.no_progress,
+                    warm_start=args.warm_start)
     lo, hi = s["ceiling_ci95"]
     print(f"{args.scenario}, {args.dispersions}, {s['seeds']} seeds: ceiling {s['ceiling']:.3f} [{lo:.3f}, {hi:.3f}] "
           f"({s['feasible']} feasible); infeasible: " + ", ".join(f"{k} {v}" for k, v in s["reasons"].items() if v)

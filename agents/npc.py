@@ -92,6 +92,50 @@ class NPC(Policy):
         self.horizon = float(horizon_s)
         self.n_predictions = 0
 
+    #: the keys a parameter file may set (the constructor's keywords; base_schedule a schedule file)
+    FILE_KEYS = ("decision_dt_s", "e_target", "tension_margin", "n_grid", "n_refine", "pred_dt_s",
+                 "exit_altitude_km", "horizon_s", "bias_range_m_s", "base_schedule", "limiter_fraction",
+                 "limiter_gain_m_s", "n_elements")
+
+    @classmethod
+    def from_file(cls, path) -> NPC:
+        """An NPC with the parameters of a YAML file (``npc:<file.yaml>``): a mapping of
+        :attr:`FILE_KEYS`; ``base_schedule`` is a schedule file, relative to the parameter file's
+        folder or the repository root. ValueError naming the file and key for anything else."""
+        from pathlib import Path
+
+        import yaml
+
+        from .common import ROOT
+
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"npc:{path}: no such parameter file")
+        raw = yaml.safe_load(path.read_text())
+        if not isinstance(raw, dict):
+            raise ValueError(f"{path}: expected a mapping of NPC parameters ({', '.join(cls.FILE_KEYS)})")
+        kw = {}
+        for key, value in raw.items():
+            if key not in cls.FILE_KEYS:
+                raise ValueError(f"{path}: unknown NPC parameter {key!r}; allowed: {', '.join(cls.FILE_KEYS)}")
+            if key == "base_schedule":
+                cand = [path.parent / str(value), ROOT / str(value)]
+                found = next((c for c in cand if c.is_file()), None)
+                if found is None:
+                    raise ValueError(f"{path}: base_schedule {value!r}: no such schedule file")
+                kw[key] = Schedule.from_file(found)
+            elif key in ("n_grid", "n_refine", "n_elements"):
+                if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                    raise ValueError(f"{path}: {key} must be a positive integer, got {value!r}")
+                kw[key] = value
+            else:
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                    raise ValueError(f"{path}: {key} must be a finite number, got {value!r}")
+                kw[key] = float(value)
+        pol = cls(**kw)
+        pol.name = f"npc:{path.name}"
+        return pol
+
     # --- set-up --------------------------------------------------------------------------------
     def reset(self, scenario) -> None:
         # the on-board dumbbell leaves the keys it does not use at their defaults (a lumped scenario's

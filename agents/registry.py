@@ -9,7 +9,8 @@ Names::
     schedule:<file.yaml>  a piecewise-linear schedule (tether_env.policies.Schedule)
     open-loop-optimized   configs/policies/open_loop_optimized.yaml (python -m agents.optimize_open_loop)
     tension-setpoint      closed-loop tension law (mode "tension"), agents.policies.TensionSetpoint
-    npc                   numerical predictor-corrector on the dumbbell (agents.npc.NPC)
+    npc                   numerical predictor-corrector on the dumbbell (agents.npc.NPC), v0's parameters
+    npc:<file.yaml>       the same with the parameters of a file (configs/policies/npc_v1.yaml: benchmark v1)
     ppo:<run dir or model.zip>   a trained stable-baselines3 agent (agents.policies.PPOPolicy); a bare
                           name or agents/pretrained/<name> is looked up among the shipped agents
 """
@@ -25,8 +26,9 @@ from .npc import NPC
 from .policies import PPOPolicy, TensionSetpoint
 
 #: the names this registry adds to tether_env.policies' own (passive, rate:, tension:, schedule:)
-NAMES = ("open-loop-optimized", "tension-setpoint", "npc", "ppo:<run dir>")
-_EXPECTED = "expected passive, schedule:<file.yaml>, open-loop-optimized, tension-setpoint, npc or ppo:<run dir>"
+NAMES = ("open-loop-optimized", "tension-setpoint", "npc", "npc:<file.yaml>", "ppo:<run dir>")
+_EXPECTED = ("expected passive, schedule:<file.yaml>, open-loop-optimized, tension-setpoint, npc, npc:<file.yaml> "
+             "or ppo:<run dir>")
 
 
 def _ppo_path(arg: str) -> Path:
@@ -48,6 +50,9 @@ def check_policy_spec(name: str) -> None:
         return
     if text.startswith("schedule:"):
         Schedule.from_file(text.partition(":")[2])
+        return
+    if text.startswith("npc:"):
+        NPC.from_file(text.partition(":")[2])
         return
     if text.startswith("ppo:"):
         arg = text.partition(":")[2]
@@ -77,6 +82,8 @@ def make_policy(name: str) -> Policy:
         return TensionSetpoint()
     if text == "npc":
         return NPC()
+    if text.startswith("npc:"):
+        return NPC.from_file(text.partition(":")[2])
     if text.startswith("ppo:"):
         return PPOPolicy(_ppo_path(text.partition(":")[2]))
     raise ValueError(f"--policy {text!r}: {_EXPECTED}")

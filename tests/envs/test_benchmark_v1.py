@@ -154,3 +154,16 @@ def test_the_committed_ceiling_still_holds():
     for r, got in zip(picks, res, strict=True):
         assert got["feasible"] == r["feasible"], r["seed"]
         assert got["max_tension_N"] == pytest.approx(r["best"]["max_tension_N"], rel=1e-9), r["seed"]
+
+
+def test_a_warm_start_that_holds_ends_the_search_and_one_that_fails_changes_nothing():
+    """``--warm-start``: a recorded schedule still within limits costs one episode; one that is not
+    only adds itself to the candidates (the search and its answer are otherwise the same)."""
+    flyer = BatchFlyer("control_benchmark_v1", "none")
+    cold = optimize_seed(flyer, 7, budget=36, verify_step_fraction=None)
+    assert cold["feasible"]
+    held = optimize_seed(flyer, 7, budget=36, verify_step_fraction=None, warm=np.zeros(10))
+    assert held["feasible"] and held["episodes"] == 1
+    failing = optimize_seed(flyer, 7, budget=36, verify_step_fraction=None, warm=np.full(10, -1.0))
+    assert failing["episodes"] == cold["episodes"] + 1
+    assert failing["schedule_knots_m_s"] == cold["schedule_knots_m_s"] and failing["best"] == cold["best"]
