@@ -20,6 +20,7 @@ import numpy as np
 from tether_env import outcomes as OUT
 from tether_env import policies
 from tether_env.physics import deployer
+from tether_env.physics import recording as rec
 from tether_env.physics.model import TetherModel
 from tether_env.physics.orbit import orbit_elements
 from tether_env.physics.registry import make_model  # noqa: F401 - re-exported (tether_env.make_model)
@@ -72,8 +73,9 @@ def expected_pass_time_s(scn: Scenario) -> float:
     return min(t + scn.run.settle_time_s, scn.run.max_time_s)
 
 
-def _warn_recording_size(scn: Scenario, row: dict) -> None:
-    per_sample = 8 * sum(np.size(v) for v in row.values())
+def _warn_recording_size(scn: Scenario, n_values: int) -> None:
+    """Warn when the pass would record more than RECORD_WARN_BYTES (``n_values`` floats a sample)."""
+    per_sample = 8 * n_values
     n = expected_pass_time_s(scn) / scn.run.output_dt_s + 1.0
     size = per_sample * n
     if size > RECORD_WARN_BYTES:
@@ -81,7 +83,7 @@ def _warn_recording_size(scn: Scenario, row: dict) -> None:
             f"{scn.source}: key 'run.output_dt_s': value {scn.run.output_dt_s:g} s records about {n:.3g} samples "
             f"of {per_sample / 1e3:.3g} kB over the pass, about {size / 1e9:.3g} GB in memory and in timeseries.npz "
             f"(warning above {RECORD_WARN_BYTES / 1e6:.0f} MB); a larger run.output_dt_s records less",
-            RecordingSizeWarning, stacklevel=3)
+            RecordingSizeWarning, stacklevel=4)
 
 
 @dataclass
@@ -176,6 +178,14 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
         limits are clipped and counted (``commands_clipped``).
     progress : show a progress bar (tqdm) over simulated time
     record_states : also keep the full state vector at every sample (``series["state"]``)
+
+    Notes
+    -----
+    With RK4 and a model with compiled recording kernels (``model.kernels.sample``; the lumped and
+    dumbbell models) the sampling loop runs compiled (:mod:`tether_env.physics.recording`) and
+    Python is entered once per control step, for the policy; otherwise (DOP853, a model without
+    kernels) one sample at a time through :meth:`~tether_env.physics.model.TetherModel.diagnostics`.
+    Both record the same numbers, bit for bit.
     """
     scn = load_scenario(scenario, overrides)
     pol = policies.from_spec(policy)
@@ -187,13 +197,55 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
     ig = scn.integrator
     integ = Integrator(model, y, ig.method, ig.dt_s, ig.rtol, ig.atol, scn.run.max_time_s,
                        max_step=scn.run.output_dt_s)
+    n_clipped = 0
+    what = f"policy {pol.name} command"
 
+    def command(meas: dict) -> float:
+        """The policy's command for ``meas``, clipped (and counted) and held by the model."""
+        nonlocal n_clipped
+        mode = pol.mode
+        lo, hi = limits[mode]
+        value, clipped = deployer.clip_command(pol.command(meas), lo, hi, name=what)
+        n_clipped += clipped
+        model.set_command(mode, value)
+        return value
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=None, unit="sim-s", desc=f"simulate {scn.name} ({scn.model.kind})")
+    kern = model.kernels
+    compiled = integ.method == "rk4" and kern is not None and kern.sample is not None
+    try:
+        sample = _sample_compiled if compiled else _sample_python
+        series, outcome = sample(scn, model, integ, command, bar, record_states)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - wall0
+
+    summary = _summary(scn, model, series, integ, outcome, wall)
+    summary["policy"] = pol.name
+    summary["commands_clipped"] = int(n_clipped)
+    return SimulationResult(summary=summary, series=series, scenario=scn, final_state=integ.y.copy(),
+                            model=model)
+
+
+def _control_every(scn: Scenario) -> int:
+    """The policy is asked every run.ctrl_dt_s: a whole number of output intervals (default one)."""
+    return max(1, round(scn.run.control_dt_s / scn.run.output_dt_s))
+
+
+def _sample_python(scn: Scenario, model: TetherModel, integ: Integrator, command, bar,
+                   record_states: bool) -> tuple[dict[str, np.ndarray], str | None]:
+    """simulate's sampling loop in Python, one sample at a time: the reference, and the path of
+    DOP853 and of models without compiled recording. Returns (series, outcome or None)."""
     r_planet = scn.planet.radius_m
     r_start = scn.approach.initial_radius_m
     mu = model.mu
     dt_out = scn.run.output_dt_s
-    # the policy is asked every run.ctrl_dt_s (a whole number of output intervals; default one)
-    ctrl_every = max(1, round(scn.run.control_dt_s / dt_out))
+    ctrl_every = _control_every(scn)
     rows: list[dict] = []
 
     def record(t: float, y: np.ndarray) -> dict:
@@ -209,27 +261,14 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
         rows.append(row)
         return row
 
-    n_clipped = 0
-
     def apply_policy(row: dict) -> None:
-        nonlocal n_clipped
-        meas = {k: row[k] for k in policies.MEASUREMENTS}
-        lo, hi = limits[pol.mode]
-        value, clipped = deployer.clip_command(pol.command(meas), lo, hi, name=f"policy {pol.name} command")
-        n_clipped += clipped
-        model.set_command(pol.mode, value)
-        row["command"] = value
+        row["command"] = command({k: row[k] for k in policies.MEASUREMENTS})
 
     row = record(0.0, integ.y)
-    _warn_recording_size(scn, row)
+    _warn_recording_size(scn, sum(np.size(v) for v in row.values()))
     apply_policy(row)
     outcome = None
     t_exit = math.nan  # the exit time (tether_env.outcomes.track_exit), NaN until the pass is out
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=None, unit="sim-s", desc=f"simulate {scn.name} ({scn.model.kind})")
     k = 0
     passed_periapsis = False
     while True:
@@ -258,16 +297,67 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
             apply_policy(row)
         else:
             row["command"] = model.cmd[1]  # held over the control step
-    if bar is not None:
-        bar.close()
-    wall = time.perf_counter() - wall0
+    return _stack(rows), outcome
 
-    series = _stack(rows)
-    summary = _summary(scn, model, series, integ, outcome, wall)
-    summary["policy"] = pol.name
-    summary["commands_clipped"] = int(n_clipped)
-    return SimulationResult(summary=summary, series=series, scenario=scn, final_state=integ.y.copy(),
-                            model=model)
+
+#: the compiled sampling loop's row buffer holds the expected pass, at most this many bytes (a
+#: longer run copies full buffers out and goes on)
+SAMPLE_BUFFER_BYTES = 64e6
+
+
+def _sample_compiled(scn: Scenario, model: TetherModel, integ: Integrator, command, bar,
+                     record_states: bool) -> tuple[dict[str, np.ndarray], str | None]:
+    """simulate's sampling loop compiled (the model's ``kernels.sample`` generator,
+    :mod:`tether_env.physics.recording`): the same steps, rows and commands as
+    :func:`_sample_python`, with Python entered once per control step (the policy) or full buffer.
+    Returns (series, outcome or None)."""
+    dt_out = scn.run.output_dt_s
+    layout = [(k, ()) for k in rec.ORBIT_KEYS] + list(model.record_layout()) + [("command", ())]
+    sizes = [math.prod(shape) for _, shape in layout]
+    width = sum(sizes)
+    n_state = model.layout.n_state
+    _warn_recording_size(scn, width - 1 + (n_state if record_states else 0))
+    per_row = 8 * (width + (n_state if record_states else 0))
+    expected = int(expected_pass_time_s(scn) / dt_out) + 2
+    cap = max(16, min(expected, int(SAMPLE_BUFFER_BYTES / per_row)))
+    rows = np.zeros((cap, width))
+    states = np.zeros((cap if record_states else 0, n_state))
+    columns = {}
+    c = 0
+    for (key, shape), size in zip(layout, sizes, strict=True):
+        columns[key] = (c, size, shape)
+        c += size
+    meas_keys = policies.MEASUREMENTS
+    meas_cols = np.array([columns[key][0] for key in meas_keys])
+    last = width - 1
+    row_blocks, state_blocks = [], []
+    gen = model.kernels.sample(integ.y, model.cmd, model.lane_args(), rows, states, integ.dt, dt_out,
+                               scn.run.max_time_s, scn.approach.initial_radius_m, scn.run.settle_time_s,
+                               _control_every(scn))
+    end, n_rows, k_seen = OUT.RUNNING, 0, 0
+    for code, j, k in gen:
+        if bar is not None and k > k_seen:
+            bar.update((k - k_seen) * dt_out)
+            k_seen = k
+        if code == rec.SAMPLE_CONTROL:
+            rows[j, last] = command(dict(zip(meas_keys, rows[j].take(meas_cols).tolist(), strict=True)))
+        elif code == rec.SAMPLE_FULL:
+            row_blocks.append(rows.copy())
+            state_blocks.append(states.copy())
+        else:
+            end, n_rows = code, j + 1
+    integ.t = k_seen * dt_out
+    row_blocks.append(rows[:n_rows])
+    state_blocks.append(states[:n_rows])
+    table = np.concatenate(row_blocks) if len(row_blocks) > 1 else row_blocks[0]
+    series = {}
+    for key, (c, size, shape) in columns.items():
+        if key == "command" and record_states:
+            series["state"] = np.concatenate(state_blocks) if len(state_blocks) > 1 else state_blocks[0].copy()
+        block = table[:, c:c + size]
+        series[key] = np.ascontiguousarray(block.reshape((table.shape[0],) + shape))
+    outcome = None if end == OUT.RUNNING else OUT.SIMULATE_NAMES[end]
+    return series, outcome
 
 
 def _stack(rows: list[dict]) -> dict[str, np.ndarray]:

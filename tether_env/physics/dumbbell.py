@@ -37,9 +37,11 @@ import numpy as np
 from numba import prange
 from scipy.optimize import brentq
 
+from tether_env import outcomes as OUT
 from tether_env.physics import atmosphere as atm_mod
 from tether_env.physics import deployer as dep
 from tether_env.physics import measure as ms
+from tether_env.physics import recording as rec
 from tether_env.physics import thermal as th
 from tether_env.physics._jit import njit
 from tether_env.physics.model import ModelKernels, StateLayout, TetherModel
@@ -475,6 +477,70 @@ def measure_kernel(out, y, p, atm, tp, dp, cmd, mu, r_planet, dydt, aux):
     out[ms.M_REEL_WORK] = y[I_WREEL]
 
 
+@njit(cache=True)
+def record_kernel(row, t, y, cmd, p, atm, tp, dp, mu, r_planet, dydt, aux):
+    """The row ``simulate`` records at time ``t`` (s) for a dumbbell (rigid or extensible) state,
+    bit for bit the row of :meth:`DumbbellModel.diagnostics` and ``simulate``'s orbit columns (the
+    rules: :mod:`tether_env.physics.recording`). Columns: :data:`~tether_env.physics.recording.
+    ORBIT_KEYS`, then :data:`RECORD_KEYS`; the command column after them is the caller's.
+    ``dydt`` (N_STATE,) and ``aux`` (AUX_SIZE,) are scratch (``aux`` zeroed first, as the Python
+    path allocates it).
+    """
+    for i in range(aux.shape[0]):
+        aux[i] = 0.0
+    rhs_kernel(y, p, atm, tp, dp, cmd, dydt, aux)
+    ends = end_tensions(y, dydt, p, atm)
+    bodies = body_positions(y, p)
+    # the centre of mass (DumbbellModel.cm_state): R e_r, Rdot e_r + R thetadot e_t
+    R = y[I_R]
+    th_ = y[I_TH]
+    e_r = np.array([math.cos(th_), math.sin(th_), 0.0])
+    e_t = np.array([-math.sin(th_), math.cos(th_), 0.0])
+    r_cm = R * e_r
+    v_cm = y[I_RD] * e_r + (R * y[I_THD]) * e_t
+    rec.orbit_columns(row, t, mu, r_planet, r_cm, v_cm)
+    t1 = ends[0]
+    t2 = ends[1]
+    spring = aux[4]
+    t_max = t1  # Python's max(t1, t2, spring)
+    if t2 > t_max:
+        t_max = t2
+    if spring > t_max:
+        t_max = spring
+    temp = y[I_T] if p.thermal else np.nan
+    l = y[I_L]
+    c = rec.C_DIAG
+    row[c] = t2  # tension_orbiter_N
+    row[c + 1] = t1  # tension_probe_N
+    row[c + 2] = t_max  # tension_max_N
+    row[c + 3] = spring  # tension_spring_N
+    row[c + 4] = aux[5]  # tension_reel_N
+    row[c + 5] = temp  # temperature_max_K
+    row[c + 6] = temp  # temperature_mean_K
+    row[c + 7] = math.sqrt(np.dot(bodies[0], bodies[0])) - r_planet  # probe_altitude_m
+    row[c + 8] = math.sqrt(np.dot(bodies[1], bodies[1])) - r_planet  # orbiter_altitude_m
+    row[c + 9] = y[I_AL]  # alpha_rad
+    row[c + 10] = l  # length_m
+    row[c + 11] = y[I_LD]  # length_rate_m_s
+    row[c + 12] = aux[6] * rec.c_pow(l, 2.0)  # inertia_kg_m2 (Python's l**2)
+    row[c + 13] = aux[7]  # heating_W_m
+    row[c + 14] = y[I_LDEP]  # deployed_length_m
+    row[c + 15] = y[I_VREEL]  # reel_speed_m_s
+    row[c + 16] = y[I_WREEL]  # reel_work_J
+
+
+#: the diagnostic columns of :func:`record_kernel`, in the order of ``DumbbellModel.diagnostics``
+RECORD_KEYS = ("tension_orbiter_N", "tension_probe_N", "tension_max_N", "tension_spring_N", "tension_reel_N",
+               "temperature_max_K", "temperature_mean_K", "probe_altitude_m", "orbiter_altitude_m", "alpha_rad",
+               "length_m", "length_rate_m_s", "inertia_kg_m2", "heating_W_m", "deployed_length_m",
+               "reel_speed_m_s", "reel_work_J")
+#: the row's width: the orbit columns, the diagnostics and the command
+RECORD_WIDTH = rec.C_DIAG + len(RECORD_KEYS) + 1
+#: columns of the probe's and the orbiter's altitudes (the impact check)
+C_PROBE_ALTITUDE = rec.C_DIAG + 7
+C_ORBITER_ALTITUDE = rec.C_DIAG + 8
+
+
 # --- the model's kernels with its per-lane arguments (DumbbellModel.lane_args) ----------------------
 # args = (p, atm, tp, dp, work, mu, r_planet, dydt, aux)
 
@@ -495,6 +561,70 @@ def measure_lane(out, y, cmd, args):
     work[6, 0] = -np.inf
 
 
+@njit(cache=True)
+def record_lane(row, t, y, cmd, args):
+    """:func:`record_kernel` with the per-lane arguments ``args`` and the command ``cmd``."""
+    p, atm, tp, dp, _, mu, r_planet, dydt, aux = args
+    record_kernel(row, t, y, cmd, p, atm, tp, dp, mu, r_planet, dydt, aux)
+
+
+@njit(cache=True)
+def sample_lane(y, cmd, args, rows, states, dt, dt_out, max_time, r_start, settle, ctrl_every):
+    """``simulate``'s sampling loop for a dumbbell lane, as a generator: the loop of
+    :func:`tether_env.physics.lumped_kernels.sample_lane` (its docstring) with this module's
+    kernels (numba caches a loop that calls kernels by name, not one that takes them as arguments).
+    """
+    if rows.shape[1] != RECORD_WIDTH:
+        raise ValueError("sample_lane: rows has the wrong width for the dumbbell model")
+    keep = states.shape[0] > 0
+    last = rows.shape[1] - 1
+    record_lane(rows[0], 0.0, y, cmd, args)
+    rows[0, last] = cmd[1]
+    if keep:
+        states[0, :] = y
+    yield rec.SAMPLE_CONTROL, 0, 0
+    j = 0
+    k = 0
+    t = 0.0
+    passed = False
+    t_exit = np.nan
+    while True:
+        k += 1
+        t_next = k * dt_out
+        if t_next > max_time + 1e-9:
+            yield OUT.TIME_LIMIT, j, k - 1
+            return
+        n, rest = rec.steps_to(t, t_next, dt)
+        status = 0
+        if n > 0:
+            status = advance_lane(y, dt, n, cmd, args)
+        if status == 0 and rest > 1e-12 * dt:
+            status = advance_lane(y, rest, 1, cmd, args)
+        t = t_next
+        if status != 0:
+            yield OUT.NUMERICAL_FAILURE, j, k
+            return
+        j += 1
+        if j == rows.shape[0]:
+            yield rec.SAMPLE_FULL, j - 1, k
+            j = 0
+        row = rows[j]
+        record_lane(row, t_next, y, cmd, args)
+        row[last] = cmd[1]
+        if keep:
+            states[j, :] = y
+        if OUT.is_impact(row[C_PROBE_ALTITUDE], row[C_ORBITER_ALTITUDE]):
+            yield OUT.IMPACT, j, k
+            return
+        passed, t_exit = OUT.track_exit(passed, t_exit, t_next, row[rec.C_RADIAL_VELOCITY], row[rec.C_RADIUS],
+                                        r_start)
+        if OUT.pass_over(t_next, t_exit, settle):
+            yield OUT.RUNNING, j, k
+            return
+        if k % ctrl_every == 0:
+            yield rec.SAMPLE_CONTROL, j, k
+
+
 @njit(cache=True, parallel=True)
 def step_lanes(ys, cmds, out, dt, n_steps, lane_args, active, status):
     """The batched step of dumbbell lanes (:class:`~tether_env.physics.model.ModelKernels`). Run it
@@ -507,7 +637,8 @@ def step_lanes(ys, cmds, out, dt, n_steps, lane_args, active, status):
             measure_lane(out[i], ys[i], cmds[i], args)
 
 
-KERNELS = ModelKernels(advance=advance_lane, measure=measure_lane, step_lanes=step_lanes)
+KERNELS = ModelKernels(advance=advance_lane, measure=measure_lane, step_lanes=step_lanes, record=record_lane,
+                       sample=sample_lane)
 
 
 class DumbbellModel(TetherModel):
@@ -647,6 +778,11 @@ class DumbbellModel(TetherModel):
     def deployer_state(self, y) -> tuple[float, float, float]:
         """(deployed rest length m, reel speed m/s, reel work J)."""
         return float(y[I_LDEP]), float(y[I_VREEL]), float(y[I_WREEL])
+
+    def record_layout(self) -> tuple[tuple[str, tuple], ...]:
+        """The diagnostic columns of :func:`record_kernel` (all scalars), as :meth:`diagnostics`
+        returns them."""
+        return tuple((k, ()) for k in RECORD_KEYS)
 
     def diagnostics(self, t, y) -> dict:
         dydt = np.empty(N_STATE)

@@ -149,9 +149,13 @@ from tether_env.physics.lumped_kernels import (  # noqa: F401 - the kernels, imp
     advance_lane,
     measure_kernel,
     measure_lane,
+    record_kernel,
+    record_lane,
+    record_layout,
     remesh,
     rhs_core,
     rhs_kernel,
+    sample_lane,
     step_lanes,
 )
 from tether_env.physics.lumped_layout import (  # noqa: F401 - the layout, importable from here
@@ -276,13 +280,19 @@ class LumpedModel(LumpedStability, TetherModel):
                            reel_work=ix["W_reel"])
 
     def lane_args(self) -> tuple:
-        """(p, atm, tp, dp, RK4 work, orbit-plane P and Q, mu, planet radius, and the measurement's
-        scratch dydt, tensions, fluxes)."""
+        """(p, atm, tp, dp, RK4 work, orbit-plane P and Q, mu, planet radius, the measurement's
+        scratch dydt, tensions, fluxes, and the orbit-plane normal N)."""
         nm = self.n_max
         return (self.p, self.atm, self.tp, self.dp, self._work,
                 np.ascontiguousarray(self.plane_P, dtype=float), np.ascontiguousarray(self.plane_Q, dtype=float),
                 float(self.mu), float(self.scenario.planet.radius_m),
-                np.zeros(self.n_state), np.zeros(nm - 1), np.zeros((nm - 1, 6)))
+                np.zeros(self.n_state), np.zeros(nm - 1), np.zeros((nm - 1, 6)),
+                np.ascontiguousarray(self.plane_N, dtype=float))
+
+    def record_layout(self) -> tuple[tuple[str, tuple], ...]:
+        """The diagnostic columns of :func:`~tether_env.physics.lumped_kernels.record_kernel`: (key,
+        shape of one sample), as :meth:`diagnostics` returns them."""
+        return record_layout(self.n_max)
 
     # --- state -------------------------------------------------------------------------------
     def _slices(self, y):

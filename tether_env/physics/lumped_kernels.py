@@ -9,9 +9,11 @@ import math
 import numpy as np
 from numba import prange
 
+from tether_env import outcomes as OUT
 from tether_env.physics import atmosphere as atm_mod
 from tether_env.physics import deployer as dep
 from tether_env.physics import measure as ms
+from tether_env.physics import recording as rec
 from tether_env.physics import thermal as th
 from tether_env.physics._jit import njit
 from tether_env.physics.lumped_layout import RhsScratch, end_masses, last_rest_length, reel_offset, temp_offset, vel_offset
@@ -493,13 +495,124 @@ def measure_kernel(out, y, p, atm, tp, dp, cmd, plane_p, plane_q, mu, r_planet, 
     out[ms.M_REEL_WORK] = y[il + 2]
 
 
+@njit(cache=True, error_model="numpy")
+def record_kernel(row, t, y, cmd, p, atm, tp, dp, ws, plane_p, plane_q, plane_n, mu, r_planet, dydt, ten, flux):
+    """The row ``simulate`` records at time ``t`` (s) for a lumped state, bit for bit the row of
+    :meth:`LumpedModel.diagnostics <tether_env.physics.lumped.LumpedModel.diagnostics>` and
+    ``simulate``'s orbit columns (the rules: :mod:`tether_env.physics.recording`).
+
+    Columns: :data:`~tether_env.physics.recording.ORBIT_KEYS`, then :data:`RECORD_KEYS` (the
+    profiles ``n_max - 1`` or ``n_max`` wide, NaN past the active beads; :func:`record_layout`); the
+    command column after them is the caller's. ``ws`` (RhsScratch), ``dydt``, ``ten``, ``flux``:
+    scratch of the state's capacity. ``plane_p``, ``plane_q``, ``plane_n``: the orbit-plane basis.
+    """
+    nm = p.n_max
+    iv = _vel_offset(nm)
+    it = _temp_offset(nm)
+    il = _reel_offset(nm)
+    n = int(y[il + 3])
+    nseg = n - 1
+    rhs_core(y, p, atm, tp, dp, cmd, dydt, ten, flux, ws)
+    pos = y[:3 * n].reshape((n, 3))
+    vel = y[iv:iv + 3 * n].reshape((n, 3))
+    # the bead masses (lumped_numpy.bead_masses) and the centre of mass, m @ pos / m.sum()
+    length_d = y[il]
+    m = np.full(n, p.m_inner)
+    m[0] = p.m_probe_bead
+    m_b, m_o = _end_masses(length_d, _last_rest_length(length_d, n, p), n, p)
+    m[n - 2] = m_b
+    m[n - 1] = m_o
+    m_tot = rec.pairwise_sum(m, 0, n)
+    r_cm = (m @ pos) / m_tot
+    v_cm = (m @ vel) / m_tot
+    rec.orbit_columns(row, t, mu, r_planet, r_cm, v_cm)
+    c = rec.C_DIAG
+    row[c] = ten[nseg - 1]  # tension_orbiter_N
+    row[c + 1] = ten[0]  # tension_probe_N
+    row[c + 2] = rec.nan_max(ten, 0, nseg)  # tension_max_N
+    if p.thermal:
+        row[c + 3] = rec.nan_max(y, it, nseg)  # temperature_max_K
+        row[c + 4] = rec.pairwise_sum(y, it, nseg) / nseg  # temperature_mean_K
+    else:
+        row[c + 3] = np.nan
+        row[c + 4] = np.nan
+    o = nseg
+    row[c + 5] = math.sqrt(np.dot(pos[0], pos[0])) - r_planet  # probe_altitude_m
+    row[c + 6] = math.sqrt(np.dot(pos[o], pos[o])) - r_planet  # orbiter_altitude_m
+    chord = pos[o] - pos[0]
+    length = math.sqrt(np.dot(chord, chord))
+    # the chord's in-plane angle from the local vertical of the centre of mass (eq. 7), [0, 2 pi)
+    phi = math.atan2(np.dot(chord, plane_q), np.dot(chord, plane_p))
+    theta = math.atan2(np.dot(r_cm, plane_q), np.dot(r_cm, plane_p))
+    row[c + 7] = (phi - theta) % (2.0 * math.pi)  # alpha_rad
+    row[c + 8] = length  # length_m
+    unit = chord / length
+    cx = unit[0]
+    cy = unit[1]
+    cz = unit[2]
+    nx = plane_n[0]
+    ny = plane_n[1]
+    nz = plane_n[2]
+    lat = np.empty(3)  # N x chord: the lateral direction in the orbit plane
+    lat[0] = ny * cz - nz * cy
+    lat[1] = nz * cx - nx * cz
+    lat[2] = nx * cy - ny * cx
+    nrm = math.sqrt(np.dot(lat, lat))
+    if nrm > 0.0:
+        lat = lat / nrm
+    lateral = (pos - pos[0]) @ lat
+    out_of_plane = pos @ plane_n
+    c += 9
+    for j in range(nm - 1):  # tension_profile_N, temperature_profile_K
+        row[c + j] = ten[j] if j < nseg else np.nan
+        row[c + nm - 1 + j] = y[it + j] if j < nseg else np.nan
+    c += 2 * (nm - 1)
+    for q in range(6):  # flux_probe_W_m
+        row[c + q] = flux[0, q]
+    c += 6
+    for k in range(nm):  # lateral_displacement_m, out_of_plane_m
+        row[c + k] = lateral[k] if k < n else np.nan
+        row[c + nm + k] = out_of_plane[k] if k < n else np.nan
+    c += 2 * nm
+    row[c] = length_d  # deployed_length_m
+    row[c + 1] = y[il + 1]  # reel_speed_m_s
+    row[c + 2] = y[il + 2]  # reel_work_J
+    row[c + 3] = ten[nseg - 1]  # tension_reel_N
+    row[c + 4] = float(n)  # n_beads
+
+
+#: the diagnostic columns of :func:`record_kernel`, in the order of ``LumpedModel.diagnostics``
+RECORD_KEYS = ("tension_orbiter_N", "tension_probe_N", "tension_max_N", "temperature_max_K", "temperature_mean_K",
+               "probe_altitude_m", "orbiter_altitude_m", "alpha_rad", "length_m", "tension_profile_N",
+               "temperature_profile_K", "flux_probe_W_m", "lateral_displacement_m", "out_of_plane_m",
+               "deployed_length_m", "reel_speed_m_s", "reel_work_J", "tension_reel_N", "n_beads")
+#: columns of the probe's and the orbiter's altitudes (the impact check)
+C_PROBE_ALTITUDE = rec.C_DIAG + 5
+C_ORBITER_ALTITUDE = rec.C_DIAG + 6
+
+
+def record_layout(n_max: int) -> tuple[tuple[str, tuple], ...]:
+    """(key, shape of one sample) of each diagnostic column group of :func:`record_kernel`."""
+    wide = {"tension_profile_N": n_max - 1, "temperature_profile_K": n_max - 1, "flux_probe_W_m": 6,
+            "lateral_displacement_m": n_max, "out_of_plane_m": n_max}
+    return tuple((k, (wide[k],) if k in wide else ()) for k in RECORD_KEYS)
+
+
+def record_width(n_max):
+    """The row's width: the orbit columns, the diagnostics and the command."""
+    return rec.C_DIAG + 9 + 2 * (n_max - 1) + 6 + 2 * n_max + 5 + 1
+
+
+_record_width = njit(inline="always")(record_width)
+
+
 # --- the model's kernels with its per-lane arguments (LumpedModel.lane_args) -----------------------
-# args = (p, atm, tp, dp, work, plane_p, plane_q, mu, r_planet, dydt, ten, flux)
+# args = (p, atm, tp, dp, work, plane_p, plane_q, mu, r_planet, dydt, ten, flux, plane_n)
 
 @njit(cache=True)
 def advance_lane(y, dt, n_steps, cmd, args):
     """:func:`advance_kernel` with the per-lane arguments ``args`` and the command ``cmd``."""
-    p, atm, tp, dp, work, _, _, _, _, _, _, _ = args
+    p, atm, tp, dp, work, _, _, _, _, _, _, _, _ = args
     return advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work)
 
 
@@ -507,11 +620,84 @@ def advance_lane(y, dt, n_steps, cmd, args):
 def measure_lane(out, y, cmd, args):
     """:func:`measure_kernel` with the per-lane arguments ``args`` and the command ``cmd``; the
     tension peak column covers every step since the previous call (:data:`~tether_env.physics.measure.M_TENSION_PEAK`)."""
-    p, atm, tp, dp, work, plane_p, plane_q, mu, r_planet, dydt, ten, flux = args
+    p, atm, tp, dp, work, plane_p, plane_q, mu, r_planet, dydt, ten, flux, _ = args
     measure_kernel(out, y, p, atm, tp, dp, cmd, plane_p, plane_q, mu, r_planet, dydt, ten, flux)
     # the peak over the steps since the last measurement (and this state's own), then start afresh
     out[ms.M_TENSION_PEAK] = max(work.peak[0], out[ms.M_TENSION_MAX])
     work.peak[0] = -np.inf
+
+
+@njit(cache=True)
+def record_lane(row, t, y, cmd, args):
+    """:func:`record_kernel` with the per-lane arguments ``args`` and the command ``cmd``."""
+    p, atm, tp, dp, work, plane_p, plane_q, mu, r_planet, dydt, ten, flux, plane_n = args
+    record_kernel(row, t, y, cmd, p, atm, tp, dp, work.scratch, plane_p, plane_q, plane_n, mu, r_planet, dydt,
+                  ten, flux)
+
+
+@njit(cache=True)
+def sample_lane(y, cmd, args, rows, states, dt, dt_out, max_time, r_start, settle, ctrl_every):
+    """``simulate``'s sampling loop for a lumped lane, as a generator (:mod:`tether_env.physics.
+    recording`; the loop it replaces: ``tether_env.simulate._sample_python``).
+
+    Records the row of ``y`` at t = 0 into ``rows[0]``, then for k = 1, 2, ...: RK4 to
+    ``k dt_out`` (:func:`~tether_env.physics.recording.steps_to`, holding ``cmd``), the row, the
+    impact check and the pass's end (:mod:`tether_env.outcomes`). Yields ``(code, j, k)``: ``j`` the
+    row just written, ``k`` the output intervals stepped so far; ``code`` SAMPLE_CONTROL at t = 0
+    and every ``ctrl_every`` intervals (the caller sets ``cmd`` and ``rows[j, -1]`` before resuming),
+    SAMPLE_FULL before a row past the end of ``rows`` (the caller copies the rows; writing resumes
+    at row 0), else the outcome code that ends the run (RUNNING: the pass is over). The command
+    column holds ``cmd[1]``; ``states`` (rows x state, or zero rows) receives each row's state.
+    """
+    if rows.shape[1] != _record_width(args[0].n_max):
+        raise ValueError("sample_lane: rows has the wrong width for this lumped model")
+    keep = states.shape[0] > 0
+    last = rows.shape[1] - 1
+    record_lane(rows[0], 0.0, y, cmd, args)
+    rows[0, last] = cmd[1]
+    if keep:
+        states[0, :] = y
+    yield rec.SAMPLE_CONTROL, 0, 0
+    j = 0
+    k = 0
+    t = 0.0
+    passed = False
+    t_exit = np.nan
+    while True:
+        k += 1
+        t_next = k * dt_out
+        if t_next > max_time + 1e-9:
+            yield OUT.TIME_LIMIT, j, k - 1
+            return
+        n, rest = rec.steps_to(t, t_next, dt)
+        status = 0
+        if n > 0:
+            status = advance_lane(y, dt, n, cmd, args)
+        if status == 0 and rest > 1e-12 * dt:
+            status = advance_lane(y, rest, 1, cmd, args)
+        t = t_next
+        if status != 0:
+            yield OUT.NUMERICAL_FAILURE, j, k
+            return
+        j += 1
+        if j == rows.shape[0]:
+            yield rec.SAMPLE_FULL, j - 1, k
+            j = 0
+        row = rows[j]
+        record_lane(row, t_next, y, cmd, args)
+        row[last] = cmd[1]
+        if keep:
+            states[j, :] = y
+        if OUT.is_impact(row[C_PROBE_ALTITUDE], row[C_ORBITER_ALTITUDE]):
+            yield OUT.IMPACT, j, k
+            return
+        passed, t_exit = OUT.track_exit(passed, t_exit, t_next, row[rec.C_RADIAL_VELOCITY], row[rec.C_RADIUS],
+                                        r_start)
+        if OUT.pass_over(t_next, t_exit, settle):
+            yield OUT.RUNNING, j, k
+            return
+        if k % ctrl_every == 0:
+            yield rec.SAMPLE_CONTROL, j, k
 
 
 @njit(cache=True, parallel=True)
@@ -526,4 +712,5 @@ def step_lanes(ys, cmds, out, dt, n_steps, lane_args, active, status):
             measure_lane(out[i], ys[i], cmds[i], args)
 
 
-KERNELS = ModelKernels(advance=advance_lane, measure=measure_lane, step_lanes=step_lanes)
+KERNELS = ModelKernels(advance=advance_lane, measure=measure_lane, step_lanes=step_lanes, record=record_lane,
+                       sample=sample_lane)

@@ -15,6 +15,8 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from tether_env.physics.deployer import MODES
+
 #: Diagnostics every model reports (scalars, SI). Models may add more (profiles as arrays).
 COMMON_DIAGNOSTICS = (
     "tension_orbiter_N",  # tether tension at the orbiter end
@@ -61,11 +63,22 @@ class ModelKernels(NamedTuple):
       then ``measure(out[i], ys[i], cmds[i], lane_args[i])``; ``lane_args`` a numba typed List.
       One batched kernel per model module, calling its kernels by name, so that numba caches it on
       disk (a kernel taking other kernels as arguments is recompiled in every process).
+
+    Optional, for ``simulate`` (:mod:`tether_env.physics.recording`; without them it records
+    through :meth:`TetherModel.diagnostics` in Python, one sample at a time):
+
+    - ``record(row, t, y, cmd, args)``: the row ``simulate`` records at time ``t`` for ``y``, bit
+      for bit the Python row (:meth:`TetherModel.record_layout` names its columns);
+    - ``sample(y, cmd, args, rows, states, dt, dt_out, max_time, r_start, settle, ctrl_every)``:
+      ``simulate``'s sampling loop as a numba generator that yields at every control step (the
+      caller's policy sets ``cmd``), so Python is entered once per command, not once per sample.
     """
 
     advance: Any
     measure: Any
     step_lanes: Any
+    record: Any = None
+    sample: Any = None
 
 
 class TetherModel(abc.ABC):
@@ -179,11 +192,9 @@ class TetherModel(abc.ABC):
         """Hold a reel command over the next steps: ``mode`` "rate" (m/s, + = pay out) or
         "tension" (N at the orbiter). The value is used as given: clip it first
         (:func:`tether_env.physics.deployer.clip_command`)."""
-        from tether_env.physics.deployer import MODES
-
         if mode not in MODES:
             raise ValueError(f"deployer mode {mode!r} is not one of {', '.join(MODES)}")
-        if not np.isfinite(value):
+        if not math.isfinite(value):
             raise ValueError(f"deployer command {value!r} is not a finite number")
         self.cmd[0] = MODES[mode]
         self.cmd[1] = value
@@ -226,6 +237,11 @@ class TetherModel(abc.ABC):
     def diagnostics(self, t: float, y: np.ndarray) -> dict:
         """At least :data:`COMMON_DIAGNOSTICS` and :data:`REEL_DIAGNOSTICS`; arrays for profiles are
         allowed (``tension_profile_N``: the tension along the tether, for its minimum)."""
+
+    def record_layout(self) -> tuple[tuple[str, tuple], ...]:
+        """The diagnostic columns of the compiled ``record`` kernel (:class:`ModelKernels`): (key,
+        shape of one sample) in the order of :meth:`diagnostics`. Only models with that kernel."""
+        raise NotImplementedError(f"the {self.kind} model has no compiled recording")
 
     @abc.abstractmethod
     def energy(self, y: np.ndarray) -> float:
