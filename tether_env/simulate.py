@@ -334,11 +334,11 @@ def _sample_compiled(scn: Scenario, model: TetherModel, integ: Integrator, comma
     gen = model.kernels.sample(integ.y, model.cmd, model.lane_args(), rows, states, integ.dt, dt_out,
                                scn.run.max_time_s, scn.approach.initial_radius_m, scn.run.settle_time_s,
                                _control_every(scn))
-    end, n_rows, k_seen = OUT.RUNNING, 0, 0
+    end, n_rows, k_seen = OUT.RUNNING, 0, 0  # k: the output intervals stepped so far
     for code, j, k in gen:
         if bar is not None and k > k_seen:
             bar.update((k - k_seen) * dt_out)
-            k_seen = k
+        k_seen = k
         if code == rec.SAMPLE_CONTROL:
             rows[j, last] = command(dict(zip(meas_keys, rows[j].take(meas_cols).tolist(), strict=True)))
         elif code == rec.SAMPLE_FULL:

@@ -1,6 +1,7 @@
 """The lumped tether's compiled kernels (:mod:`tether_env.physics.lumped` documents the physics):
-the right-hand side, RK4 with the reel's end stops and the remeshing, the measurement row, and the
-kernels with the model's per-lane arguments (the batched step of the vector environment)."""
+the right-hand side, RK4 with the reel's end stops and the remeshing, the measurement row, the row
+``simulate`` records (:mod:`tether_env.physics.recording`), and the kernels with the model's
+per-lane arguments (the batched step of the vector environment, simulate's sampling loop)."""
 
 from __future__ import annotations
 

@@ -72,6 +72,10 @@ class ModelKernels(NamedTuple):
     - ``sample(y, cmd, args, rows, states, dt, dt_out, max_time, r_start, settle, ctrl_every)``:
       ``simulate``'s sampling loop as a numba generator that yields at every control step (the
       caller's policy sets ``cmd``), so Python is entered once per command, not once per sample.
+
+    The recording kernels mirror the class's own :meth:`TetherModel.diagnostics` and
+    :meth:`TetherModel.cm_state`: a subclass that changes either sets ``record`` and ``sample`` to
+    None (``kernels._replace(record=None, sample=None)``).
     """
 
     advance: Any
