@@ -23,11 +23,21 @@ the sphere of influence): a CAPTURED episode outside the band is a capture but n
 
 from __future__ import annotations
 
-import math
-
-from tether_env.physics._jit import njit
-
-RUNNING, CAPTURED, ESCAPED, SNAPPED, MELTED, IMPACT, NUMERICAL_FAILURE, TIME_LIMIT = range(8)
+# The codes and the compiled rules live in the physics (tether_env.physics.pass_rules), whose
+# sampling loop (simulate's) checks them too and which may import nothing above it.
+from tether_env.physics.pass_rules import (  # noqa: F401 - re-exported: the vocabulary and the rules
+    CAPTURED,
+    ESCAPED,
+    IMPACT,
+    MELTED,
+    NUMERICAL_FAILURE,
+    RUNNING,
+    SNAPPED,
+    TIME_LIMIT,
+    is_impact,
+    pass_over,
+    track_exit,
+)
 
 #: the environment's ``info["outcome"]`` by code
 NAMES = (None, "captured", "escaped", "tether_snapped", "tether_melted", "impact", "numerical_failure",
@@ -46,27 +56,3 @@ def code(name: str | None) -> int:
     if name not in NAMES:
         raise ValueError(f"outcome {name!r} is not one of {', '.join(map(repr, NAMES[1:]))} (or 'max_time')")
     return NAMES.index(name)
-
-
-@njit(cache=True)
-def is_impact(probe_altitude_m, orbiter_altitude_m):
-    """A body at or below the surface."""
-    return probe_altitude_m <= 0.0 or orbiter_altitude_m <= 0.0
-
-
-@njit(cache=True)
-def track_exit(passed, t_exit, t, radial_velocity_m_s, radius_m, r_start_m):
-    """(passed, t_exit) after the sample at time ``t``: periapsis is passed once the centre of mass
-    moves outbound; the exit time is the first sample after that at or beyond the initial radius
-    (NaN until then)."""
-    p = passed or radial_velocity_m_s > 0.0
-    te = t_exit
-    if math.isnan(te) and p and radius_m >= r_start_m:
-        te = t
-    return p, te
-
-
-@njit(cache=True)
-def pass_over(t, t_exit, settle_time_s):
-    """Whether the pass is over at ``t``: ``run.settle_time_s`` after the exit time."""
-    return (not math.isnan(t_exit)) and t >= t_exit + settle_time_s - 1e-9

@@ -37,10 +37,10 @@ import numpy as np
 from numba import prange
 from scipy.optimize import brentq
 
-from tether_env import outcomes as OUT
 from tether_env.physics import atmosphere as atm_mod
 from tether_env.physics import deployer as dep
 from tether_env.physics import measure as ms
+from tether_env.physics import pass_rules as OUT
 from tether_env.physics import recording as rec
 from tether_env.physics import thermal as th
 from tether_env.physics._jit import njit
