@@ -72,15 +72,15 @@ def _policy(spec, altitude_schedule):
 def _run(monkeypatch, path, scenario, overrides, policy, states):
     """simulate on the compiled path or the Python path, and check that path was the one taken."""
     taken = []
-    for name in ("_sample_compiled", "_sample_python"):
-        real = getattr(sim, name)
-
-        def spy(*args, _real=real, _name=name, **kwargs):
-            taken.append(_name)
-            return _real(*args, **kwargs)
-
-        monkeypatch.setattr(sim, name, spy)
     with monkeypatch.context() as m:
+        for name in ("_sample_compiled", "_sample_python"):
+            real = getattr(sim, name)
+
+            def spy(*args, _real=real, _name=name, **kwargs):
+                taken.append(_name)
+                return _real(*args, **kwargs)
+
+            m.setattr(sim, name, spy)
         if path == "python":
             m.setattr(lm.LumpedModel, "kernels", None)
             m.setattr(db.DumbbellModel, "kernels", None)
