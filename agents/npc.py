@@ -71,8 +71,11 @@ class NPC(Policy):
     def __init__(self, decision_dt_s: float = 20.0, e_target: float = 0.97, tension_margin: float = 0.85,
                  n_grid: int = 5, n_refine: int = 2, pred_dt_s: float = 0.4, exit_altitude_km: float = 140.0,
                  horizon_s: float = 700.0, bias_range_m_s: float = 8.0, base_schedule=None,
-                 limiter_fraction: float = 0.85, limiter_gain_m_s: float = 100.0, n_elements: int = 10):
+                 limiter_fraction: float = 0.85, limiter_gain_m_s: float = 100.0, n_elements: int = 10,
+                 tension_calibration_tau_s: float = 0.0, sensing_altitude_km: float = 110.0):
         self.n_elements = int(n_elements)
+        self.cal_tau = float(tension_calibration_tau_s)
+        self.sense_alt = float(sensing_altitude_km) * 1e3
         self.limiter_fraction, self.limiter_gain = float(limiter_fraction), float(limiter_gain_m_s)
         if base_schedule is None:
             if OPEN_LOOP_OPTIMIZED.exists():
@@ -95,7 +98,7 @@ class NPC(Policy):
     #: the keys a parameter file may set (the constructor's keywords; base_schedule a schedule file)
     FILE_KEYS = ("decision_dt_s", "e_target", "tension_margin", "n_grid", "n_refine", "pred_dt_s",
                  "exit_altitude_km", "horizon_s", "bias_range_m_s", "base_schedule", "limiter_fraction",
-                 "limiter_gain_m_s", "n_elements")
+                 "limiter_gain_m_s", "n_elements", "tension_calibration_tau_s", "sensing_altitude_km")
 
     @classmethod
     def from_file(cls, path) -> NPC:
@@ -159,6 +162,8 @@ class NPC(Policy):
         self.next_decision = 0.0
         self.last_e = None
         self._thermal = bool(scn.thermal.enabled)
+        self.k_tension = 1.0  # measured load-cell tension / the on-board dumbbell's (filtered)
+        self._t_last = 0.0
 
     def _set_scale(self, model: DumbbellModel, s: float) -> None:
         model.atm = model.atm._replace(density_scale=float(s))
@@ -192,7 +197,7 @@ class NPC(Policy):
     def _update_density(self, m: dict, e_prev_meas: float, e_pred: float) -> None:
         d_pred = e_pred - e_prev_meas
         d_meas = m["specific_energy_J_kg"] - e_prev_meas
-        if m["probe_altitude_m"] < 110e3 and d_pred < 0.0:
+        if m["probe_altitude_m"] < self.sense_alt and d_pred < 0.0:
             # dE_meas ~ (s / s_model) dE_model in the atmosphere; weight by the model's loss
             w = -d_pred
             self._num += w * self.scale * d_meas / d_pred
@@ -229,7 +234,21 @@ class NPC(Policy):
             if passed and h_probe > self.exit_alt:
                 break
         r, v = model.cm_state(y)
-        return orbit_elements(self.mu, r, v)["eccentricity"], t_peak
+        return orbit_elements(self.mu, r, v)["eccentricity"], t_peak * self.k_tension
+
+    def _calibrate_tension(self, m: dict, dt: float) -> None:
+        """Filter the ratio of the measured load-cell tension to the on-board dumbbell's spring
+        tension (the same commands flown): the lumped tether's axial waves and reel transients load
+        it more than the dumbbell predicts, so the predictor's peaks are scaled by this ratio (never
+        below 1)."""
+        if self.cal_tau <= 0.0 or dt <= 0.0 or m["probe_altitude_m"] > self.sense_alt:
+            return
+        model_t = spring_tension(self.y[I_L], self.y[I_T], self.y[I_LDEP], self.model.p)
+        if model_t < 0.3 * self.t_work:
+            return
+        ratio = m["tension_reel_N"] / model_t
+        a = min(dt / self.cal_tau, 1.0)
+        self.k_tension = max(1.0, (1.0 - a) * self.k_tension + a * ratio)
 
     def _rate(self, t: float, u: float) -> float:
         """The predicted command: the base schedule plus the bias ``u``, within the reel's range."""
@@ -271,6 +290,8 @@ class NPC(Policy):
         self._propagate_observer(t)
         if t > 0.0:
             self._update_density(m, e_before, _cm_energy(self.mu, self.y))
+            self._calibrate_tension(m, t - self._t_last)
+        self._t_last = t
         self._sync(m)
         if t >= self.next_decision - 1e-6:
             self.next_decision += self.decision_dt
