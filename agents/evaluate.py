@@ -2,12 +2,25 @@
 
     python -m agents.evaluate --policy passive open-loop-optimized npc ppo:agents/pretrained/ppo_rate_lumped \\
         --scenario control_benchmark --dispersions nominal --episodes 200 [--model lumped] [--ctrl-dt 1]
-        [--workers N] [--json] [--out DIR]
+        [--workers N] [--per-episode] [--json] [--out DIR]
 
 Episode k flies seed ``EVAL_SEED_BASE + k`` (:data:`tether_env.envs.EVAL_SEEDS` first, continued past
-its 100 entries), the same for every policy, so the comparison is paired. Episodes run in a process
-pool over the machine's cores; results are gathered in seed order, so the table is identical for any
-number of workers. Columns:
+its 100 entries), the same for every policy, so the comparison is paired.
+
+How the episodes run: a policy whose per-step cost is small next to the physics
+(:attr:`tether_env.policies.Policy.batchable`: passive, schedules, tension-setpoint, deterministic
+PPO agents) flies all its seeds at once as the lanes of the native vector environment
+(:func:`tether_env.envs.rollout.run_episodes`: one batched kernel call per control step for all
+lanes, :meth:`~tether_env.policies.Policy.command_batch` for their commands, a PPO agent one network
+call for the lanes due for an action; finished lanes are not stepped again). Lane i gives bit for
+bit what the single environment reset with the same seed gives (the ``gram`` set's Mars-GRAM
+profile included), so the rows are those of the per-episode path. The other policies (``npc``:
+its predictor is the cost, not the environment) fly one episode at a time in a process pool over
+the machine's cores, while the batched policies run in this process; ``--per-episode`` sends every
+policy to the pool (the path before batching). The example trajectories of ``--out`` are recorded
+per episode. Results are gathered in seed order, so the table is identical for any number of
+workers and either path (the rows' ``wall_s``: the episode's own wall time, or for a batch its
+wall time over its lanes). Columns:
 
 - *within limits*: captured into a bound orbit with zero constraint cost (never above the working
   tension or temperature limit, never slack, checked at every control step), with its 95 % Wilson
@@ -55,6 +68,7 @@ from tether_env.envs.aerocapture import EVAL_SEED_BASE, EVAL_SEEDS
 from .common import CEILING_DIR, model_choices
 
 N_TRAJECTORIES = 3  # example trajectories recorded per policy (the first seeds)
+MAX_LANES = 256  # lanes of one vector environment; more seeds fly as several batches in turn
 
 
 def ceiling_file(scenario: str, dispersions: str, model: str) -> Path:
@@ -113,8 +127,21 @@ def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
 _CACHE: dict = {}
 
 
+def episode_row(policy_name: str, seed: int, r: dict, scenario, wall_s: float) -> dict:
+    """The evaluation's row of one episode from what :func:`~tether_env.envs.rollout.run_episode` (or
+    a lane of :func:`~tether_env.envs.rollout.run_episodes`) returns; ``scenario``: the nominal one
+    (its breaking strength scales the peak tension, the control step's peak ``tension_peak_N``)."""
+    return {"policy": policy_name, "seed": int(seed), "outcome": r["outcome"], "captured": bool(r["success"]),
+            "within_limits": bool(r["within_working_limits"]),
+            "within_working_limits": bool(r["within_working_limits"]), "eccentricity": float(r["eccentricity"]),
+            "apoapsis_km": float(r["apoapsis_m"]) * 1e-3 if r["success"] and math.isfinite(r["apoapsis_m"]) else None,
+            "peak_tension_over_strength": float(r["max_tension_N"]) / scenario.tether.strength_N,
+            "peak_temperature_K": r["max_temperature_K"], "total_cost_s": float(r["total_cost"]),
+            "return": float(r["return"]), "wall_s": wall_s}
+
+
 def _worker(task: tuple) -> list[dict]:
-    """Fly ``policy`` on ``seeds`` (one process; env and policy cached per process)."""
+    """Fly ``policy`` on ``seeds`` one episode at a time (one process; env and policy cached per process)."""
     policy_name, seeds, scenario, dispersions, model, ctrl_dt, record = task
     from tether_env.envs.aerocapture import TetherAerocaptureEnv
     from tether_env.envs.rollout import run_episode
@@ -132,17 +159,36 @@ def _worker(task: tuple) -> list[dict]:
     for seed in seeds:
         t0 = time.perf_counter()
         r = run_episode(env, pol, seed=seed, record=record)
-        scn = env.unwrapped.cfg.scenario
-        row = {"policy": policy_name, "seed": int(seed), "outcome": r["outcome"], "captured": bool(r["success"]),
-               "within_limits": bool(r["within_working_limits"]),
-               "within_working_limits": bool(r["within_working_limits"]), "eccentricity": float(r["eccentricity"]),
-               "apoapsis_km": float(r["apoapsis_m"]) * 1e-3 if r["success"] and math.isfinite(r["apoapsis_m"]) else None,
-               "peak_tension_over_strength": float(r["max_tension_N"]) / scn.tether.strength_N,
-               "peak_temperature_K": r["max_temperature_K"], "total_cost_s": float(r["total_cost"]),
-               "return": float(r["return"]), "wall_s": time.perf_counter() - t0}
+        row = episode_row(policy_name, seed, r, env.unwrapped.cfg.scenario, time.perf_counter() - t0)
         if record:
             row["trajectory"] = {k: v.tolist() for k, v in r["trajectory"].items()}
         rows.append(row)
+    return rows
+
+
+def fly_batched(policy_name: str, policy, seeds: list[int], scenario, dispersions: str, model: str,
+                ctrl_dt: float | None, max_lanes: int = MAX_LANES) -> list[dict]:
+    """The rows of ``policy`` (built from ``policy_name``, batchable) on ``seeds``, flown as lanes of
+    the vector environment (:func:`~tether_env.envs.rollout.run_episodes`, at most ``max_lanes`` at a
+    time): the rows :func:`_worker` gives, but ``wall_s``, a batch's wall time over its lanes."""
+    from tether_env.envs.rollout import run_episodes
+    from tether_env.envs.vector import TetherAerocaptureVectorEnv
+
+    if isinstance(max_lanes, bool) or not isinstance(max_lanes, int) or max_lanes < 1:
+        raise ValueError(f"max_lanes: {max_lanes!r} must be an integer >= 1")
+    rows: list[dict] = []
+    envs: dict[int, TetherAerocaptureVectorEnv] = {}
+    for j in range(0, len(seeds), max_lanes):
+        chunk = [int(s) for s in seeds[j:j + max_lanes]]
+        if len(chunk) not in envs:
+            envs[len(chunk)] = TetherAerocaptureVectorEnv(num_envs=len(chunk), scenario=scenario, model=model,
+                                                          action_mode=policy.mode, ctrl_dt_s=ctrl_dt,
+                                                          dispersions=dispersions)
+        venv = envs[len(chunk)]
+        t0 = time.perf_counter()
+        res = run_episodes(venv, policy, chunk)
+        wall = (time.perf_counter() - t0) / len(chunk)
+        rows += [episode_row(policy_name, s, r, venv.cfg.scenario, wall) for s, r in zip(chunk, res, strict=True)]
     return rows
 
 
@@ -218,41 +264,57 @@ def table(summaries: dict[str, dict], target_km: float | None) -> str:
 
 def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersions: str = "nominal",
              episodes: int = 100, model: str = "lumped", ctrl_dt: float | None = None, workers: int | None = None,
-             record: bool = False, ceiling: str | Path | None = "auto") -> dict:
+             record: bool = False, ceiling: str | Path | None = "auto", per_episode: bool = False) -> dict:
     """Run every policy on the same seeds; returns {"summaries", "rows", "seeds", ...}. ``ceiling``:
-    a per-seed ceiling file, "auto" (the committed file of this tier, if there is one) or None."""
+    a per-seed ceiling file, "auto" (the committed file of this tier, if there is one) or None.
+    ``per_episode``: fly every policy one episode at a time in the process pool, the batchable ones
+    too (module docstring; the rows are the same either way, but for ``wall_s``)."""
     from tether_env.envs.core import build_config
+
+    from .registry import make_policy
 
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes: {episodes!r} must be an integer >= 1")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers: {workers!r} must be an integer >= 1 (or None: all cores)")
+    if not isinstance(per_episode, (bool, np.bool_)):
+        raise ValueError(f"per_episode: {per_episode!r} is not true or false")
     dup = sorted({p for p in policies if policies.count(p) > 1})
     if dup:
         raise ValueError(f"policies: {', '.join(dup)} named more than once")
     seeds = eval_seeds(episodes)
     workers = workers or os.cpu_count() or 1
+    built = {} if per_episode else {p: make_policy(p) for p in policies}
+    batched = [p for p in policies if p in built and built[p].batchable]
     n_chunks = max(1, min(len(seeds), 4 * workers))
     chunks = [seeds[i::n_chunks] for i in range(n_chunks)]  # interleaved: balanced over seeds
-    tasks = []
-    for p in policies:
-        for _j, c in enumerate(chunks):
-            if c:
-                tasks.append((p, c, scenario, dispersions, model, ctrl_dt, False))
-        if record:
-            tasks.append((p, seeds[:N_TRAJECTORIES], scenario, dispersions, model, ctrl_dt, True))
+    tasks = [(p, c, scenario, dispersions, model, ctrl_dt, False) for p in policies if p not in batched
+             for c in chunks if c]
+    rec_tasks = [(p, seeds[:N_TRAJECTORIES], scenario, dispersions, model, ctrl_dt, True) for p in policies] \
+        if record else []
+    # the pool, if it is needed at all, runs beside the batches (this process); with nothing else
+    # for it, the few recorded trajectories are flown here instead of starting one
+    pooled = tasks + rec_tasks if tasks else []
+    local = [] if tasks else rec_tasks
     t0 = time.perf_counter()
-    if workers == 1:
-        results = [_worker(t) for t in tasks]
+    batch_rows: dict[str, list] = {}
+    if workers == 1 or not pooled:
+        results = [_worker(t) for t in pooled]
+        for p in batched:
+            batch_rows[p] = fly_batched(p, built[p], seeds, scenario, dispersions, model, ctrl_dt)
     else:
         import multiprocessing as mp
 
         with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as ex:
-            results = list(ex.map(_worker, tasks))
+            futures = [ex.submit(_worker, t) for t in pooled]
+            for p in batched:
+                batch_rows[p] = fly_batched(p, built[p], seeds, scenario, dispersions, model, ctrl_dt)
+            results = [f.result() for f in futures]
+    results += [_worker(t) for t in local]
     wall = time.perf_counter() - t0
-    rows: dict[str, list] = {p: [] for p in policies}
+    rows: dict[str, list] = {p: list(batch_rows.get(p, [])) for p in policies}
     trajectories: dict[str, list] = {p: [] for p in policies}
-    for task, res in zip(tasks, results, strict=False):
+    for task, res in zip(pooled + local, results, strict=True):
         if task[-1]:
             trajectories[task[0]] = res
         else:
@@ -344,6 +406,9 @@ def main(argv=None) -> int:
     ap.add_argument("--model", default="lumped", choices=model_choices(), help="the environment's model")
     ap.add_argument("--ctrl-dt", type=float, default=None, help="control step, s (default: the scenario's)")
     ap.add_argument("--workers", type=positive_int, default=None, help="processes, >= 1 (default: all cores)")
+    ap.add_argument("--per-episode", action="store_true",
+                    help="fly every policy one episode at a time in the process pool (default: the batchable "
+                         "policies as lanes of one vector environment; the same rows)")
     ap.add_argument("--ceiling", default="auto",
                     help="per-seed ceiling file (default: configs/ceiling/<scenario>-<dispersions>-<model>.json "
                          "if it exists; 'none': no ceiling row)")
@@ -363,7 +428,7 @@ def main(argv=None) -> int:
     try:
         res = evaluate(args.policy, args.scenario, args.dispersions, args.episodes, args.model, args.ctrl_dt,
                        args.workers, record=args.out is not None,
-                       ceiling=None if args.ceiling == "none" else args.ceiling)
+                       ceiling=None if args.ceiling == "none" else args.ceiling, per_episode=args.per_episode)
     except ValueError as exc:  # an invalid scenario or environment argument
         print(f"{ap.prog}: error: {exc}", file=sys.stderr)
         return 2

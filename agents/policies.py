@@ -24,13 +24,13 @@ import numpy as np
 
 from tether_env.envs.core import action_to_command, observe_measurements
 from tether_env.envs.rollout import run_episode  # noqa: F401 - the adapter, re-exported here
-from tether_env.policies import Policy
+from tether_env.policies import Policy, StatelessPolicy, lane_count, lane_indices
 
 from .common import OPEN_LOOP_OPTIMIZED, PRETRAINED, ROOT, command_range  # noqa: F401 - re-exported
 from .residual import load_residual, residual_to_action
 
 
-class TensionSetpoint(Policy):
+class TensionSetpoint(StatelessPolicy):
     """Closed-loop tension law (mode ``"tension"``): command the tension the pass needs, not more.
 
     The reel servo pays out when the measured tension exceeds the command and reels in below it, so a
@@ -66,6 +66,14 @@ class TensionSetpoint(Policy):
         f = self.fraction - self.gain * (m["eccentricity"] - self.e_target)
         return self.t_work * float(np.clip(f, self.lo, self.hi))
 
+    def vector_command(self, measurements: list[dict]) -> np.ndarray:
+        alt, vr, e = (np.array([m[k] for m in measurements], dtype=float)
+                      for k in ("probe_altitude_m", "radial_velocity_m_s", "eccentricity"))
+        f = self.fraction - self.gain * (e - self.e_target)
+        out = self.t_work * np.clip(f, self.lo, self.hi)
+        out[(alt > self.pass_alt) & (vr < 0.0)] = self.hold * self.t_work
+        return out
+
 
 class PPOPolicy(Policy):
     """A trained stable-baselines3 PPO agent as a :class:`Policy`.
@@ -77,6 +85,15 @@ class PPOPolicy(Policy):
     held for the ``ctrl_dt_s`` the agent was trained with, so it can fly a finer control step. An agent
     trained with ``residual_schedule`` adds its action to that schedule's mean over the step, as in
     training (the run directory keeps a copy of the schedule).
+
+    The deterministic action is the actor network evaluated by :func:`mlp_actions` (float64, row by
+    row in the same operations whatever the batch): stable-baselines3's ``model.predict`` runs the
+    layers as MKL matrix products whose rounding depends on the batch size (one row alone and the
+    same row among 200 differ by up to 2e-7 in the action), so a lane of a batch would not fly the
+    episode the agent flies alone. :meth:`command` and :meth:`command_batch` (one network call on
+    the stacked observations of the lanes due for a new action) both use it, so the two agree
+    bit for bit; it differs from ``model.predict`` by float32 rounding only (:meth:`predict_sb3`).
+    ``deterministic=False`` samples through ``model.predict`` (and is not batchable).
     """
 
     def __init__(self, path: str | Path, which: str = "best", deterministic: bool = True):
@@ -119,31 +136,130 @@ class PPOPolicy(Policy):
         self._norm = bool(vn.norm_obs)
         self.model = PPO.load(model_file, device="cpu")
         self.residual = load_residual(hp, run)
-        self.deterministic = deterministic
+        self.deterministic = bool(deterministic)
+        self._layers = actor_layers(self.model) if self.deterministic else None
+        self._low = np.asarray(self.model.action_space.low, dtype=np.float32)
+        self._high = np.asarray(self.model.action_space.high, dtype=np.float32)
+        # deterministic through mlp_actions: a lane's action does not depend on the other lanes
+        self.batchable = self._layers is not None
         self.name = f"ppo:{run.name}"
         self._next = 0.0
         self._cmd = 0.0
+        self._next_lanes: np.ndarray | None = None
+        self._cmd_lanes: np.ndarray | None = None
 
     def reset(self, scenario) -> None:
         self._next = 0.0
         self._cmd = 0.0
+
+    def reset_batch(self, scenario, n: int) -> None:
+        """Start ``n`` lanes: each holds its own next decision time and command (as :meth:`reset`)."""
+        n = lane_count(n)
+        self._next_lanes = np.zeros(n)
+        self._cmd_lanes = np.zeros(n)
 
     def observation(self, m: dict) -> np.ndarray:
         """The environment's own observation of the measurements ``m``
         (:func:`tether_env.envs.core.observe_measurements`), float32."""
         return observe_measurements(self.cfg, m, self._t_ref).astype(np.float32)
 
+    def normalise(self, obs: np.ndarray) -> np.ndarray:
+        """Observations (rows, float32) normalised with the saved VecNormalize statistics, float32."""
+        if not self._norm:
+            return obs
+        return np.clip((obs - self._obs_rms.mean) / np.sqrt(self._obs_rms.var + self._eps),
+                       -self._clip_obs, self._clip_obs).astype(np.float32)
+
+    def actions(self, obs: np.ndarray) -> np.ndarray:
+        """The agent's actions in [-1, 1] (float64, one per row) for normalised observations ``obs``
+        (rows): :func:`mlp_actions` clipped to the action space as ``model.predict`` clips, or
+        ``model.predict`` itself when sampling or for a network :func:`actor_layers` does not read."""
+        if self._layers is not None:
+            a = np.clip(mlp_actions(self._layers, obs), self._low, self._high)
+        else:
+            a, _ = self.model.predict(obs, deterministic=self.deterministic)
+        return np.clip(np.asarray(a).reshape(len(obs), -1)[:, 0].astype(float), -1.0, 1.0)
+
+    def predict_sb3(self, obs: np.ndarray) -> np.ndarray:
+        """stable-baselines3's own deterministic actions (``model.predict``) for normalised
+        observations ``obs``: what :meth:`actions` reproduces up to float32 rounding."""
+        a, _ = self.model.predict(obs, deterministic=True)
+        return np.clip(np.asarray(a).reshape(len(obs), -1)[:, 0].astype(float), -1.0, 1.0)
+
+    def _to_command(self, a: float, t_s: float) -> float:
+        """The physical command of action ``a`` decided at ``t_s`` (on the residual schedule, if any)."""
+        if self.residual is not None:
+            a = float(residual_to_action(self.residual["schedule"], self.residual["scale"], [t_s], [a],
+                                         self.ctrl_dt, self.lo, self.hi)[0, 0])
+        return action_to_command(a, self.lo, self.hi)
+
     def command(self, m: dict) -> float:
         if m["t_s"] >= self._next - 1e-6:
             self._next += self.ctrl_dt
-            o = self.observation(m)
-            if self._norm:
-                o = np.clip((o - self._obs_rms.mean) / np.sqrt(self._obs_rms.var + self._eps),
-                            -self._clip_obs, self._clip_obs).astype(np.float32)
-            a, _ = self.model.predict(o[None, :], deterministic=self.deterministic)
-            a = float(np.clip(np.asarray(a).reshape(-1)[0], -1.0, 1.0))
-            if self.residual is not None:
-                a = float(residual_to_action(self.residual["schedule"], self.residual["scale"], [m["t_s"]], [a],
-                                             self.ctrl_dt, self.lo, self.hi)[0, 0])
-            self._cmd = action_to_command(a, self.lo, self.hi)
+            o = self.normalise(self.observation(m)[None, :])
+            self._cmd = self._to_command(float(self.actions(o)[0]), m["t_s"])
         return self._cmd
+
+    def command_batch(self, measurements: list[dict], lanes=None) -> np.ndarray:
+        """:meth:`command` for each lane: the lanes whose decision time has come get a new action from
+        one network call on their stacked observations; the others hold theirs."""
+        if self._next_lanes is None:
+            raise RuntimeError(f"{self.name}: command_batch() before reset_batch()")
+        idx = lane_indices(lanes, measurements, len(self._next_lanes))
+        t = np.array([m["t_s"] for m in measurements], dtype=float)
+        due = np.flatnonzero(t >= self._next_lanes[idx] - 1e-6)
+        if due.size:
+            self._next_lanes[idx[due]] += self.ctrl_dt
+            obs = self.normalise(np.stack([self.observation(measurements[j]) for j in due]))
+            for j, a in zip(due, self.actions(obs), strict=True):
+                self._cmd_lanes[idx[j]] = self._to_command(float(a), measurements[j]["t_s"])
+        return self._cmd_lanes[idx].copy()
+
+
+def actor_layers(model) -> list | None:
+    """The deterministic actor of a stable-baselines3 PPO ``model`` as float64 numpy layers
+    ``[("linear", W, b) | ("tanh",) | ("relu",), ...]`` (features extractor, policy MLP, action
+    net), or None when it is not the plain MLP with a diagonal Gaussian head these layers
+    reproduce (then the policy falls back to ``model.predict``)."""
+    import torch.nn as nn
+    from stable_baselines3.common.distributions import DiagGaussianDistribution
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    pol = model.policy
+    extractor = pol.features_extractor if pol.share_features_extractor else pol.pi_features_extractor
+    if (not isinstance(pol.action_dist, DiagGaussianDistribution) or pol.squash_output
+            or not isinstance(extractor, FlattenExtractor) or len(model.observation_space.shape) != 1):
+        return None
+    layers: list = []
+    for mod in [*pol.mlp_extractor.policy_net, pol.action_net]:
+        if isinstance(mod, nn.Linear):
+            layers.append(("linear", mod.weight.detach().cpu().numpy().astype(np.float64),
+                           mod.bias.detach().cpu().numpy().astype(np.float64)))
+        elif isinstance(mod, nn.Tanh):
+            layers.append(("tanh",))
+        elif isinstance(mod, nn.ReLU):
+            layers.append(("relu",))
+        else:
+            return None
+    return layers
+
+
+def mlp_actions(layers: list, obs: np.ndarray) -> np.ndarray:
+    """The network ``layers`` (:func:`actor_layers`) on the rows of ``obs``, float32 (rows, outputs).
+
+    Why not a matrix product: BLAS blocks a product by the number of rows, so a row's sums are
+    rounded differently alone and in a batch. Here every output is the same elementwise product and
+    numpy reduction over its own contiguous row of inputs (float64), whatever the number of rows, so
+    row i of a batch is bit for bit the row evaluated alone."""
+    x = np.asarray(obs, dtype=np.float64)
+    if x.ndim != 2:
+        raise ValueError(f"obs: expected a 2-D array of observations (rows), got shape {x.shape}")
+    for layer in layers:
+        if layer[0] == "linear":
+            _, w, b = layer
+            x = (x[:, None, :] * w[None, :, :]).sum(axis=-1) + b
+        elif layer[0] == "tanh":
+            x = np.tanh(x)
+        else:
+            x = np.maximum(x, 0.0)
+    return x.astype(np.float32)

@@ -21,6 +21,7 @@ name of their registry (:mod:`agents.registry`: ``open-loop-optimized``, ``tensi
 from __future__ import annotations
 
 import abc
+import copy
 import math
 from pathlib import Path
 
@@ -40,11 +41,25 @@ MEASUREMENTS = (
 
 
 class Policy(abc.ABC):
-    """A reel policy. Subclasses set :attr:`mode` and implement :meth:`command`."""
+    """A reel policy. Subclasses set :attr:`mode` and implement :meth:`command`.
+
+    **Lanes.** :meth:`reset_batch` and :meth:`command_batch` fly ``n`` independent episodes at once
+    (the lanes of :class:`tether_env.envs.vector.TetherAerocaptureVectorEnv`, as
+    ``agents.evaluate`` does): each lane has its own policy state, and lane i's commands are exactly
+    those :meth:`reset` and :meth:`command` give on that lane's measurements alone. The default keeps
+    one deep copy of the policy per lane and loops over them (correct for any policy); policies whose
+    command is a formula vectorise it (passive, constants, schedules) or batch their expensive part
+    (:class:`agents.policies.PPOPolicy`: one network call per control step for all lanes).
+    """
 
     #: "rate" (command in m/s) or "tension" (command in N)
     mode: str = "rate"
     name: str = "policy"
+    #: whether ``agents.evaluate`` flies this policy's seeds as lanes of one vector environment (its
+    #: per-step cost is small next to the physics, so one batched kernel call per step wins); False:
+    #: one episode at a time in a process pool (the default, for policies this package does not know;
+    #: ``npc``, whose predictor and not the environment is the cost, is one)
+    batchable: bool = False
 
     def reset(self, scenario) -> None:  # noqa: B027 - optional hook
         """Called once at the start of a run with the scenario."""
@@ -53,8 +68,82 @@ class Policy(abc.ABC):
     def command(self, measurements: dict) -> float:
         """The command for the next control step, in physical units."""
 
+    def reset_batch(self, scenario, n: int) -> None:
+        """Start ``n`` lanes, each as :meth:`reset` with ``scenario`` (the nominal scenario: a policy
+        does not know an episode's draw). Default: ``n`` deep copies of this policy, each reset, so
+        that any state a policy keeps is per lane."""
+        n = lane_count(n)
+        lanes = self.__dict__.pop("_lane_policies", None)
+        try:
+            copies = [copy.deepcopy(self) for _ in range(n)]
+        finally:
+            if lanes is not None:
+                self._lane_policies = lanes
+        for p in copies:
+            p.reset(scenario)
+        self._lane_policies = copies
 
-class Passive(Policy):
+    def command_batch(self, measurements: list[dict], lanes=None) -> np.ndarray:
+        """The commands (float64 array, physical units) of lanes ``lanes`` (indices into the
+        :meth:`reset_batch` lanes, default all of them in order) from their measurements, one dict
+        per lane in the same order. Default: each lane's copy's :meth:`command`."""
+        copies = self.__dict__.get("_lane_policies")
+        if copies is None:
+            raise RuntimeError(f"{self.name}: command_batch() before reset_batch()")
+        idx = lane_indices(lanes, measurements, len(copies))
+        return np.array([copies[i].command(m) for i, m in zip(idx, measurements, strict=True)], dtype=float)
+
+
+def lane_count(n) -> int:
+    """``n`` as a lane count (ValueError naming ``n`` unless a positive integer)."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n: {n!r} is not a positive integer (the number of lanes)")
+    return int(n)
+
+
+def lane_indices(lanes, measurements, n: int) -> np.ndarray:
+    """``lanes`` as an int64 index array (None: 0..n-1), checked against the measurements (one dict
+    per lane) and the lane count ``n`` of :meth:`Policy.reset_batch` (each lane at most once: a policy
+    advances a lane's state once per call)."""
+    if not isinstance(measurements, (list, tuple)):
+        raise ValueError(f"measurements: a list of per-lane measurement dicts is needed, got "
+                         f"{type(measurements).__name__}")
+    idx = np.arange(n) if lanes is None else np.asarray(lanes).reshape(-1)
+    if lanes is not None and idx.size and idx.dtype.kind not in "iu":
+        raise ValueError(f"lanes: {lanes!r} is not an array of lane indices (integers)")
+    if len(idx) != len(measurements):
+        raise ValueError(f"measurements: {len(measurements)} dicts for {len(idx)} lanes")
+    if idx.size and (idx.min() < 0 or idx.max() >= n):
+        raise ValueError(f"lanes: indices must lie in [0, {n}) (the lanes of reset_batch), got {idx.min()}..{idx.max()}")
+    if np.unique(idx).size != idx.size:
+        raise ValueError("lanes: a lane is named more than once")
+    return idx.astype(np.int64)
+
+
+class StatelessPolicy(Policy):
+    """A policy without per-episode state (what :meth:`reset` sets depends on the scenario only), whose
+    command is a function of the measurements: its lanes need no copies (:meth:`reset_batch` resets
+    it once) and :meth:`command_batch` is vectorised (:meth:`vector_command`)."""
+
+    batchable = True
+
+    def reset_batch(self, scenario, n: int) -> None:
+        self._n_lanes = lane_count(n)
+        self.reset(scenario)
+
+    def command_batch(self, measurements: list[dict], lanes=None) -> np.ndarray:
+        n = self.__dict__.get("_n_lanes")
+        if n is None:
+            raise RuntimeError(f"{self.name}: command_batch() before reset_batch()")
+        lane_indices(lanes, measurements, n)
+        return self.vector_command(measurements)
+
+    def vector_command(self, measurements: list[dict]) -> np.ndarray:
+        """The commands of the lanes, elementwise the same floating-point operations as :meth:`command`."""
+        raise NotImplementedError
+
+
+class Passive(StatelessPolicy):
     """The paper's case: the reel holds (rate 0)."""
 
     name = "passive"
@@ -62,8 +151,11 @@ class Passive(Policy):
     def command(self, measurements: dict) -> float:
         return 0.0
 
+    def vector_command(self, measurements: list[dict]) -> np.ndarray:
+        return np.zeros(len(measurements))
 
-class ConstantRate(Policy):
+
+class ConstantRate(StatelessPolicy):
     name = "rate"
 
     def __init__(self, speed_m_s: float):
@@ -73,8 +165,11 @@ class ConstantRate(Policy):
     def command(self, measurements: dict) -> float:
         return self.speed_m_s
 
+    def vector_command(self, measurements: list[dict]) -> np.ndarray:
+        return np.full(len(measurements), self.speed_m_s)
 
-class ConstantTension(Policy):
+
+class ConstantTension(StatelessPolicy):
     mode = "tension"
     name = "tension"
 
@@ -84,6 +179,9 @@ class ConstantTension(Policy):
 
     def command(self, measurements: dict) -> float:
         return self.tension_N
+
+    def vector_command(self, measurements: list[dict]) -> np.ndarray:
+        return np.full(len(measurements), self.tension_N)
 
 
 #: quantities a schedule may be a function of, with the unit in the file and the SI factor
@@ -97,7 +195,7 @@ SCHEDULE_AXES = {
 SCHEDULE_MODES = {"rate_m_s": "rate", "length_km": "rate", "tension_N": "tension"}
 
 
-class Schedule(Policy):
+class Schedule(StatelessPolicy):
     """Piecewise-linear open-loop schedule read from YAML::
 
         # commanded reel speed (m/s) versus time (s)
@@ -172,6 +270,12 @@ class Schedule(Policy):
         value = float(np.interp(measurements[self.key], self.x, self.values))
         if self.kind == "length_km":
             return (value - measurements["deployed_length_m"]) / self.tau
+        return value
+
+    def vector_command(self, measurements: list[dict]) -> np.ndarray:
+        value = np.interp(np.array([m[self.key] for m in measurements], dtype=float), self.x, self.values)
+        if self.kind == "length_km":
+            return (value - np.array([m["deployed_length_m"] for m in measurements], dtype=float)) / self.tau
         return value
 
 

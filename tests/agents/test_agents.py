@@ -121,7 +121,7 @@ def strip(res):
 
 def test_evaluation_is_deterministic_for_a_fixed_seed_list():
     a = evaluate(["passive", "open-loop-optimized"], episodes=3, workers=1)
-    b = evaluate(["passive", "open-loop-optimized"], episodes=3, workers=2)
+    b = evaluate(["passive", "open-loop-optimized"], episodes=3, workers=2, per_episode=True)  # the pool
     assert strip(a) == strip(b)
     assert [r["seed"] for r in a["rows"]["passive"]] == list(EVAL_SEEDS[:3])
     assert a["summaries"]["passive"]["episodes"] == 3
