@@ -157,7 +157,7 @@ class TetherAerocaptureEnv(gym.Env):
 
     | key | distribution |
     |---|---|
-    | atmosphere.density_scale | lognormal, sigma of ln 0.15 (the scenario's ``dispersion.density_sigma_ln``; 0.1 in v1; dominates the outcome) |
+    | atmosphere.density_scale | lognormal, sigma of ln ``dispersion.density_sigma_ln`` (0.15; 0.1 in v1); dominates |
     | approach.initial_radius_km | normal, sigma 0.2 km |
     | tether.alpha0_deg | normal, sigma 1 deg |
     | tether.alphadot0_rad_s | normal, sigma 1 % |
@@ -200,9 +200,10 @@ class TetherAerocaptureEnv(gym.Env):
     ``cost``/``cost_<term>`` entries, and SI read-outs ``eccentricity``, ``apoapsis_m`` (inf while
     unbound), ``periapsis_m``, ``specific_energy_J_kg``, ``cm_altitude_m``, ``probe_altitude_m``,
     ``tension_max_N`` (at the step's end), ``tension_peak_N`` (the step's peak: what the limits
-    see), ``tension_reel_N``, ``deployed_length_m``, ``reel_speed_m_s``, ``temperature_max_K`` (None without the thermal model). At reset: ``dispersion`` (the drawn
-    values), ``scenario`` and the read-outs. :meth:`measurements` gives the SI measurements keyed
-    as :data:`tether_env.policies.MEASUREMENTS`.
+    see), ``tension_reel_N``, ``deployed_length_m``, ``reel_speed_m_s``, ``temperature_max_K``
+    (None without the thermal model). At reset: ``dispersion`` (the drawn values), ``scenario`` and
+    the read-outs. :meth:`measurements` gives the SI measurements keyed as
+    :data:`tether_env.policies.MEASUREMENTS`.
 
     ## Vectorised use
     ``gymnasium.make_vec(id, num_envs=n)`` builds the native vector environment
