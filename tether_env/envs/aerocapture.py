@@ -157,7 +157,7 @@ class TetherAerocaptureEnv(gym.Env):
 
     | key | distribution |
     |---|---|
-    | atmosphere.density_scale | lognormal, sigma of ln ``dispersion.density_sigma_ln`` (0.15; 0.1 in v1); dominates |
+    | atmosphere.density_scale | lognormal, sigma of ln 0.15 (the scenario's ``dispersion.density_sigma_ln``; 0.1 in v1) |
     | approach.initial_radius_km | normal, sigma 0.2 km |
     | tether.alpha0_deg | normal, sigma 1 deg |
     | tether.alphadot0_rad_s | normal, sigma 1 % |
