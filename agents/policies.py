@@ -3,7 +3,10 @@
 Every policy here commands the deployer in physical units from the measurements
 (:data:`tether_env.policies.MEASUREMENTS`), so it flies :func:`tether_env.simulate.simulate`
 (``simulate(scn, policy="npc")``, :mod:`agents.registry`) and the Gymnasium environment through
-:func:`run_episode` (the adapter: ``env.unwrapped.command_to_action(policy.command(env.unwrapped.measurements()))``).
+:func:`run_episode` (the adapter: ``env.unwrapped.command_to_action(policy.command(env.unwrapped.measurements()))``),
+and the lanes of the vector environment through :func:`tether_env.envs.rollout.run_episodes`
+(:meth:`~tether_env.policies.Policy.command_batch`; what ``agents.evaluate`` uses for the policies
+marked ``batchable``).
 
 Names (:func:`agents.registry.make_policy`, the ``--policy`` of ``python -m agents.evaluate`` and of
 ``tether-aerocapture simulate``)::
