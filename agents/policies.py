@@ -95,7 +95,9 @@ class PPOPolicy(Policy):
     same row among 200 differ by up to 2e-7 in the action), so a lane of a batch would not fly the
     episode the agent flies alone. :meth:`command` and :meth:`command_batch` (one network call on
     the stacked observations of the lanes due for a new action) both use it, so the two agree
-    bit for bit; it differs from ``model.predict`` by float32 rounding only (:meth:`predict_sb3`).
+    bit for bit; it differs from ``model.predict`` by float32 rounding only (:meth:`predict_sb3`; on
+    the 200 evaluation seeds of ``control_benchmark_v1`` / ``nominal`` the shipped agents' outcomes
+    were all unchanged by it, their final eccentricities moved by 1e-9, at most 7e-7).
     ``deterministic=False`` samples through ``model.predict`` (and is not batchable).
     """
 
