@@ -190,13 +190,31 @@ def _classify(tried: list[dict], cfg) -> str:
     return "other"
 
 
+def benchmark_fingerprint(scenario: str, dispersions: str, model: str) -> str:
+    """A hash of what a ceiling result is valid for: the benchmark scenario as loaded (every key,
+    file units; the tension check and the dispersion widths included), the dispersion set's table and
+    the model. ``agents.evaluate`` refuses a ceiling file whose fingerprint differs from the
+    benchmark it evaluates (a stale ceiling would compare policies with feasibility on other draws)."""
+    import hashlib
+
+    from tether_env.dispersions import DISPERSIONS
+    from tether_env.scenario import load_scenario, to_dict
+
+    raw = to_dict(load_scenario(scenario))
+    raw.pop("name", None)
+    text = json.dumps({"scenario": raw, "dispersions": [dispersions, DISPERSIONS[dispersions]], "model": model},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def optimize_seed(flyer: BatchFlyer, seed: int, budget: int = 240, verify_step_fraction: float | None = 0.03125,
                   verify_flyer: BatchFlyer | None = None, warm: np.ndarray | None = None) -> dict:
     """The best schedule for ``seed`` with its draw known (module docstring); deterministic.
 
     ``warm``: knots (in [-1, 1] of the top speed) flown first, e.g. this seed's optimum from an
     earlier run (``--warm-start``); if it is within limits the search stops there (1 episode), else
-    it continues as without it (the warm schedule stays among the candidates)."""
+    it continues with the full ``budget`` on top (the warm schedule stays among the candidates, so
+    CMA-ES starts from it where it is the least violating)."""
     import cma
 
     t0 = time.perf_counter()
@@ -212,6 +230,8 @@ def optimize_seed(flyer: BatchFlyer, seed: int, budget: int = 240, verify_step_f
         xs.extend(warm)
         if r[0]["feasible"]:
             starts = starts[:0]
+        else:
+            budget += 1  # the warm episode does not take the search's own budget
 
     def run(X):
         out = []
@@ -285,7 +305,8 @@ def run_ceiling(scenario: str, dispersions: str, seeds: list[int], out: Path, *,
     seed_dir = out / "seeds"
     seed_dir.mkdir(parents=True, exist_ok=True)
     config = {"scenario": scenario, "dispersions": dispersions, "model": model, "budget": budget,
-              "verify_step_fraction": verify_step_fraction, "knot_times_s": KNOT_TIMES.tolist(), "popsize": POPSIZE}
+              "verify_step_fraction": verify_step_fraction, "knot_times_s": KNOT_TIMES.tolist(), "popsize": POPSIZE,
+              "fingerprint": benchmark_fingerprint(scenario, dispersions, model)}
     warm: dict[int, np.ndarray] = {}
     if warm_start is not None:
         import hashlib
@@ -410,7 +431,10 @@ def export(out: Path, path: Path, seeds: list[int]) -> Path:
     keep = ("seed", "feasible", "reason", "episodes", "schedule_knots_m_s", "dispersion", "fine_step")
     best_keys = ("outcome", "eccentricity", "apoapsis_km", "max_tension_N", "max_temperature_K", "margin_tension",
                  "margin_temperature", "margin_apoapsis")
-    data = {"summary": json.loads((out / "summary.json").read_text()),
+    summary = json.loads((out / "summary.json").read_text())
+    if "fingerprint" not in summary:  # a run folder from before fingerprints: the benchmark as it is now
+        summary["fingerprint"] = benchmark_fingerprint(summary["scenario"], summary["dispersions"], summary["model"])
+    data = {"summary": summary,
             "rows": [{**{k: r.get(k) for k in keep}, "best": {k: r["best"][k] for k in best_keys}} for r in rows]}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

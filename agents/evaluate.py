@@ -23,7 +23,8 @@ workers and either path (the rows' ``wall_s``: the episode's own wall time, or f
 wall time over its lanes). Columns:
 
 - *within limits*: captured into a bound orbit with zero constraint cost (never above the working
-  tension or temperature limit, never slack, checked at every control step), with its 95 % Wilson
+  tension or temperature limit, never slack; the tension as ``mission.tension_check`` reads it: v1
+  the control step's peak over every integration step, v0 the control steps' ends), with its 95 % Wilson
   interval (JSON ``within_limits``, also as ``within_working_limits``: the mission's working limits,
   not ``simulate``'s ``within_hard_limits`` of strength and melting); *captured*: bound orbit inside
   the target band (``info["success"]``; outcomes and success: :mod:`tether_env.outcomes`);
@@ -82,6 +83,25 @@ def load_ceiling(path: str | Path) -> dict[int, dict]:
 
     data = json.loads(Path(path).read_text())
     return {int(r["seed"]): r for r in data["rows"]}
+
+
+def check_ceiling(path: str | Path, scenario: str, dispersions: str, model: str) -> None:
+    """ValueError if the ceiling file at ``path`` was computed for another version of the benchmark
+    (its fingerprint, :func:`agents.ceiling.benchmark_fingerprint`: scenario keys, dispersion set,
+    model); a file without one is taken as it is."""
+    import json
+
+    from .ceiling import benchmark_fingerprint
+
+    summary = json.loads(Path(path).read_text()).get("summary", {})
+    have = summary.get("fingerprint")
+    if have is None:
+        return
+    want = benchmark_fingerprint(scenario, dispersions, model)
+    if have != want:
+        raise ValueError(f"ceiling {path}: computed for another version of {Path(str(scenario)).stem} / {dispersions} "
+                         f"/ {model} (fingerprint {have[:12]} against {want[:12]}: a scenario key, a dispersion "
+                         f"width or the tension check changed); re-run agents.ceiling, or pass --ceiling none")
 
 
 def ceiling_summary(ceiling: dict[int, dict], seeds: list[int]) -> dict:
@@ -331,6 +351,7 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
         ceiling = ceiling if ceiling.exists() else None
     ceiling_path = None
     if ceiling is not None:
+        check_ceiling(ceiling, scenario, dispersions, model)
         table_ = load_ceiling(ceiling)
         missing = [s for s in seeds if s not in table_]
         if missing:

@@ -283,6 +283,11 @@ class MissionConfig:
         doc="working temperature limit; null: 80 % of the melting temperature")
     slack_tension_N: float = spec("slack_tension_N", lo=0.0, default=1.0,
                                   doc="the tether counts as slack where its tension is at or below this")
+    tension_check: str = spec(
+        "tension_check", choices=("peak", "control_step"), default="peak",
+        doc="what the environment's tension limits read: 'peak', the largest tension at any integration "
+            "step of the control step; 'control_step', the tension at the control step's end only "
+            "(benchmark v0's original convention, which a spike between two control steps escapes)")
 
 
 @dataclass(frozen=True)

@@ -58,6 +58,8 @@ mission:
   tension_limit_fraction: 0.8      # working tension limit 6.81 kN (the tether snaps at 8.51 kN)
   temperature_limit_K: 1500.0      # working limit; the tether melts at 2800 K
   slack_tension_N: 1.0
+  tension_check: control_step      # v0 as it was: the limits read the tension at the control steps' ends
+                                   # (v1 reads every integration step's: docs/physics.md section 8)
 run:
   output_dt_s: 1.0                 # the environment's default control step
   max_time_s: 1200.0               # the pass is over (back at the initial radius) by ~600 s

@@ -48,6 +48,7 @@ deployer:
   max_acceleration_m_s2: 0.5
 mission:
   tension_limit_fraction: 0.9      # working tension limit 7.66 kN (the tether snaps at 8.51 kN), see 3.
+  tension_check: peak              # the limits read every integration step's tension (see 5.)
 integrator:
   step_fraction: 0.125             # converged tension peaks (see 5.)
 dispersion:

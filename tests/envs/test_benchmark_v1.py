@@ -51,25 +51,24 @@ def test_v1_steps_at_the_converged_step(envs):
 
 def test_the_limits_see_every_integration_step():
     """The control step's tension peak (``info["tension_peak_N"]``, what the working limit and the
-    snap check read) is the largest tension at any integration step of the control step: the same
-    pass flown with one integration step per control step reads, as the largest of its end-of-step
-    tensions over those substeps, the same number."""
+    snap check read) is the largest tension at any integration step of the control step (the window
+    (t_k, t_k+1]): the same pass flown with one integration step per control step reads, as the
+    largest of its end-of-step tensions over those substeps, the same number."""
     coarse = TetherAerocaptureEnv(scenario="control_benchmark_v1")
     n = coarse.unwrapped.cfg.n_substeps
     fine = TetherAerocaptureEnv(scenario="control_benchmark_v1", ctrl_dt_s=coarse.unwrapped.cfg.sim_dt_s)
     assert fine.unwrapped.cfg.n_substeps == 1
     coarse.reset(seed=0)
-    _, info = fine.reset(seed=0)
-    prev = info["tension_max_N"]  # the state a control step starts from is one of its samples
+    fine.reset(seed=0)
     zero_c, zero_f = coarse.unwrapped.command_to_action(0.0), fine.unwrapped.command_to_action(0.0)
     spread = []
     for _ in range(200):  # through the start of the drag pulse
         _, _, _, _, ic = coarse.step(zero_c)
-        samples = [prev]
+        samples = []
         for _ in range(n):
             _, _, _, _, fi = fine.step(zero_f)
             samples.append(fi["tension_max_N"])
-        prev = samples[-1]
+            assert fi["tension_peak_N"] == fi["tension_max_N"]  # one step: its end is its only sample
         assert ic["tension_peak_N"] == pytest.approx(max(samples), rel=1e-9)
         assert ic["tension_peak_N"] >= ic["tension_max_N"]
         spread.append(max(samples) - ic["tension_max_N"])
@@ -167,3 +166,46 @@ def test_a_warm_start_that_holds_ends_the_search_and_one_that_fails_changes_noth
     failing = optimize_seed(flyer, 7, budget=36, verify_step_fraction=None, warm=np.full(10, -1.0))
     assert failing["episodes"] == cold["episodes"] + 1
     assert failing["schedule_knots_m_s"] == cold["schedule_knots_m_s"] and failing["best"] == cold["best"]
+    # on a draw no start flies within limits, the warm episode is not taken from the search's budget
+    thin = BatchFlyer("control_benchmark_v1", "none", overrides={"atmosphere.density_scale": 0.4})
+    a = optimize_seed(thin, 7, budget=36, verify_step_fraction=None, warm=np.full(10, -1.0))
+    assert not a["feasible"] and a["episodes"] == 37
+
+
+def test_v0_keeps_its_end_of_step_tension_check():
+    """v0 (control_benchmark, ``mission.tension_check: control_step``) reads the tension at the
+    control steps' ends, as it always did; v1 reads the peak over the step."""
+    v0 = TetherAerocaptureEnv(scenario="control_benchmark")
+    v1 = TetherAerocaptureEnv(scenario="control_benchmark_v1")
+    assert v0.unwrapped.cfg.limits.tension_check == "control_step" and v1.unwrapped.cfg.limits.tension_check == "peak"
+    v0.reset(seed=0)
+    v1.reset(seed=0)
+    a0, a1 = v0.unwrapped.command_to_action(0.0), v1.unwrapped.command_to_action(0.0)
+    above = 0
+    for _ in range(260):
+        _, _, _, _, i0 = v0.step(a0)
+        _, _, _, _, i1 = v1.step(a1)
+        assert i0["tension_peak_N"] == i0["tension_max_N"]
+        assert i1["tension_peak_N"] >= i1["tension_max_N"]
+        above += i1["tension_peak_N"] > i1["tension_max_N"]
+    assert above > 0
+
+
+def test_a_stale_ceiling_file_is_refused(tmp_path):
+    """A ceiling computed for another version of the benchmark (another density width, tension check
+    or scenario key) would compare policies with feasibility on other draws: agents.evaluate refuses it."""
+    import json
+
+    from agents.ceiling import benchmark_fingerprint
+    from agents.evaluate import ceiling_file, check_ceiling
+
+    path = ceiling_file("control_benchmark_v1", "nominal", "lumped")
+    check_ceiling(path, "control_benchmark_v1", "nominal", "lumped")  # the committed file is current
+    data = json.loads(path.read_text())
+    assert data["summary"]["fingerprint"] == benchmark_fingerprint("control_benchmark_v1", "nominal", "lumped")
+    data["summary"]["fingerprint"] = "0" * 64
+    stale = tmp_path / "stale.json"
+    stale.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="another version"):
+        check_ceiling(stale, "control_benchmark_v1", "nominal", "lumped")
+    assert benchmark_fingerprint("control_benchmark_v1", "hard", "lumped") != data["summary"]["fingerprint"]

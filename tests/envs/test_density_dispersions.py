@@ -64,6 +64,19 @@ def test_the_density_width_is_the_scenarios():
         v0.replace(**{"dispersion.density_sigma_ln": -0.1})
 
 
+def test_a_dispersion_width_cannot_change_per_episode():
+    """The widths are the make-time scenario's: a reset override of one is refused, not ignored."""
+    from tether_env.envs.aerocapture import TetherAerocaptureEnv
+
+    env = TetherAerocaptureEnv(scenario="control_benchmark_v1", dispersions="nominal")
+    with pytest.raises(ValueError, match="dispersion.density_sigma_ln cannot change per episode"):
+        env.reset(seed=1, options={"overrides": {"dispersion.density_sigma_ln": 0.0}})
+    made = TetherAerocaptureEnv(scenario="control_benchmark_v1", dispersions="nominal",
+                                overrides={"dispersion.density_sigma_ln": 0.0})
+    _, info = made.reset(seed=1)
+    assert info["dispersion"]["atmosphere.density_scale"] == made.unwrapped.cfg.scenario.atmosphere.density_scale
+
+
 def test_gram_draw_picks_profile_k_for_evaluation_and_the_model_for_training():
     scn = load_scenario("control_benchmark")
     for k in (0, 1, 123, 199, 200, 457):

@@ -15,6 +15,8 @@ from tether_env.physics.registry import make_model
 #: fixed evaluation seeds: report results on these. Training must use seeds below
 #: :data:`EVAL_SEED_BASE` (e.g. SB3's ``make_vec_env(seed=s)`` with ``s + n_envs < EVAL_SEED_BASE``).
 EVAL_SEED_BASE = 1_000_000_000
+#: get_state()'s format (1: the measurement row gained the control step's tension peak)
+SNAPSHOT_VERSION = 1
 EVAL_SEEDS = tuple(range(EVAL_SEED_BASE, EVAL_SEED_BASE + 100))
 
 
@@ -316,7 +318,7 @@ class TetherAerocaptureEnv(gym.Env):
         if model is None:
             raise RuntimeError("get_state() before reset()")
         lane = {name: copy.deepcopy(getattr(b, name)[0]) for name in _LANE_FIELDS}
-        return {"version": 0, "model_kind": self.cfg.model_kind, "observation": self.cfg.observation,
+        return {"version": SNAPSHOT_VERSION, "model_kind": self.cfg.model_kind, "observation": self.cfg.observation,
                 "action_mode": self.cfg.action_mode, "scenario": model.scenario,
                 "y": b.Y[0].copy(), "cmd": b.cmds[0].copy(), "lane": lane,
                 "dispersion": dict(b.dispersion[0]), "last_info": copy.deepcopy(self._last_info),
@@ -329,8 +331,11 @@ class TetherAerocaptureEnv(gym.Env):
         from tether_env.scenario import Scenario
 
         cfg = self.cfg
-        if not isinstance(state, dict) or state.get("version") != 0:
+        if not isinstance(state, dict) or "version" not in state:
             raise ValueError("set_state: not a snapshot from get_state()")
+        if state["version"] != SNAPSHOT_VERSION:
+            raise ValueError(f"set_state: a snapshot of format version {state['version']!r}, this environment "
+                             f"reads version {SNAPSHOT_VERSION} (1: the measurement row holds the tension peak)")
         need = ("model_kind", "scenario", "y", "cmd", "lane", "dispersion", "last_info", "rng")
         missing = [k for k in need if k not in state]
         if missing:

@@ -177,6 +177,7 @@ class EpisodeLimits:
     settle_time_s: float
     max_steps: int
     scales: dict
+    tension_check: str = "peak"  # mission.tension_check: what the tension limits read
 
 
 def episode_limits(scn: Scenario, dp, action_mode: str, ctrl_dt_s: float) -> EpisodeLimits:
@@ -199,6 +200,7 @@ def episode_limits(scn: Scenario, dp, action_mode: str, ctrl_dt_s: float) -> Epi
     return EpisodeLimits(
         strength_N=strength, tension_limit_N=mis.tension_limit_fraction * strength, melting_K=melting,
         temperature_limit_K=t_lim, slack_N=mis.slack_tension_N, soi_m=soi, target_apoapsis_m=target,
+        tension_check=mis.tension_check,
         apoapsis_band_m=band, command_range=cmd_range, settle_time_s=scn.run.settle_time_s,
         max_steps=int(math.floor(scn.run.max_time_s / ctrl_dt_s + 1e-9)), scales=scales)
 
@@ -308,6 +310,7 @@ def kernel_constants(cfg: EnvConfig, lim: EpisodeLimits | None = None):
     prm[K.P_W_SLACK] = w["slack"]
     prm[K.P_TARGET] = 0.0 if lim.target_apoapsis_m is None else 1.0
     prm[K.P_OBS_BOUND] = OBS_BOUND
+    prm[K.P_PEAK] = 1.0 if lim.tension_check == "peak" else 0.0
     entries = MEASURED_OBS + (PRIVILEGED_OBS if cfg.observation == "full" else ())
     cols = np.array([-1 if e[1] is None else e[1] for e in entries], dtype=np.int64)
     off = np.array([e[3] for e in entries], dtype=float)
@@ -471,6 +474,11 @@ class Batch:
                     raise ValueError(f"reset options['overrides']: {key} cannot change per episode: it fixes the "
                                      f"control step ({cfg.ctrl_dt_s:g} s) and the simulation step "
                                      f"({cfg.sim_dt_s:.6g} s) derived at make; pass it to make (overrides=...)")
+            for key in extra:
+                if str(key).startswith("dispersion."):
+                    raise ValueError(f"reset options['overrides']: {key} cannot change per episode: the episode's "
+                                     "dispersions are drawn with the widths of the scenario given at make; pass it "
+                                     "to make (overrides=...)")
         ov = {**values, **extra}
         scn = base.replace(**ov) if ov else base
         model = self.models[i]

@@ -76,7 +76,7 @@ def typed_list(items):
 # the constants vector ``prm`` of post_lanes
 (P_DT, P_STRENGTH, P_TENSION_LIMIT, P_MELTING, P_TEMPERATURE_LIMIT, P_SLACK, P_BAND_LO, P_BAND_HI, P_SETTLE,
  P_MAX_STEPS, P_ENFORCE, P_GAMMA, P_W_CAPTURE, P_W_FAILURE, P_W_SHAPING, P_W_TENSION, P_W_TEMPERATURE,
- P_W_SLACK, P_TARGET, P_OBS_BOUND, N_PRM) = range(21)
+ P_W_SLACK, P_TARGET, P_OBS_BOUND, P_PEAK, N_PRM) = range(22)
 
 
 @njit(cache=True)
@@ -136,10 +136,16 @@ def post_lanes(idx, ok, m_new, M, k, passed, t_exit, phi, done, outcome, obs, r_
         if fin:  # else the lane keeps its last finite measurement (the obs never holds NaN)
             for c in range(nm):
                 M[i, c] = m_new[i, c]
+            # the tension the limits read (mission.tension_check): the control step's peak (never
+            # below its end value, also for a model whose kernels leave the peak column unset), or
+            # the end value alone
+            if prm[P_PEAK] != 0.0:
+                M[i, M_TENSION_PEAK] = max(M[i, M_TENSION_PEAK], M[i, M_TENSION_MAX])
+            else:
+                M[i, M_TENSION_PEAK] = M[i, M_TENSION_MAX]
         m = M[i]
         impact = is_impact(m[M_PROBE_ALTITUDE], m[M_ORBITER_ALTITUDE])
-        # the limits see the control step's peak (every integration step), not only its end state
-        t_max = m[M_TENSION_PEAK]
+        t_max = m[M_TENSION_PEAK]  # what the limits read (above)
         temp = m[M_TEMPERATURE_MAX]  # NaN without the thermal model: every comparison is False
         slack = m[M_TENSION_MIN] <= prm[P_SLACK]
         p, te = track_exit(passed[i], t_exit[i], t, m[M_RADIAL_VELOCITY], m[M_RADIUS], r_start[i])

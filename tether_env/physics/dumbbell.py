@@ -344,17 +344,20 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     tmp = work[4]
     aux = work[5]
     nst = y.shape[0]
+    assert work.shape[0] >= 7  # row 6 holds the tension peak (an old (6, AUX_SIZE) work would overflow)
     k1 = k1[:nst]
     k2 = k2[:nst]
     k3 = k3[:nst]
     k4 = k4[:nst]
     tmp = tmp[:nst]
     peak = work[6, 0]
-    for _ in range(n_steps):
+    for step in range(n_steps):
         rhs_kernel(y, p, atm, tp, dp, cmd, k1, aux)
-        # the control step's tension peak at every step's start state (as measure_kernel reads it)
-        ends = end_tensions(y, k1, p, atm)
-        peak = max(peak, ends[0], ends[1], aux[4])
+        # the control step's tension peak at every step's start state after the call's first (as
+        # measure_kernel reads it; the window (t_k, t_k+1], closed by measure_lane)
+        if step > 0:
+            ends = end_tensions(y, k1, p, atm)
+            peak = max(peak, ends[0], ends[1], aux[4])
         for i in range(nst):
             tmp[i] = y[i] + 0.5 * dt * k1[i]
         rhs_kernel(tmp, p, atm, tp, dp, cmd, k2, aux)
@@ -555,10 +558,11 @@ def advance_lane(y, dt, n_steps, cmd, args):
 def measure_lane(out, y, cmd, args):
     """:func:`measure_kernel` with the per-lane arguments ``args`` and the command ``cmd``."""
     p, atm, tp, dp, work, mu, r_planet, dydt, aux = args
-    measure_kernel(out, y, p, atm, tp, dp, cmd, mu, r_planet, dydt, aux)
-    # the peak over the steps since the last measurement (and this state's own), then start afresh
-    out[ms.M_TENSION_PEAK] = max(work[6, 0], out[ms.M_TENSION_MAX])
+    # the peak over the steps since the last measurement, taken (and started afresh) first
+    peak = work[6, 0]
     work[6, 0] = -np.inf
+    measure_kernel(out, y, p, atm, tp, dp, cmd, mu, r_planet, dydt, aux)
+    out[ms.M_TENSION_PEAK] = max(peak, out[ms.M_TENSION_MAX])  # and this state's own
 
 
 @njit(cache=True)

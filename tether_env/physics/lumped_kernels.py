@@ -367,14 +367,17 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     h2 = 0.5 * dt
     h6 = dt / 6.0
     peak = work.peak[0]
-    for _ in range(n_steps):
+    for step in range(n_steps):
         for i in range(ns):
             y0[i] = y[i]
         rhs_core(y0, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
-        # the control step's tension peak, sampled at every step (the first stage is the step's
-        # start state): the working limit sees a spike between two control steps
-        for j in range(int(y0[il + 3]) - 1):
-            peak = max(peak, tension[j])
+        # the control step's tension peak, sampled at every step's start state (the first stage)
+        # after the call's first (the previous measurement's state): the window (t_k, t_k+1],
+        # closed by measure_lane, so the working limit sees a spike between two control steps and a
+        # boundary state is counted once
+        if step > 0:
+            for j in range(int(y0[il + 3]) - 1):
+                peak = max(peak, tension[j])
         for i in range(ns):
             acc[i] = k[i]
             yt[i] = y0[i] + h2 * k[i]
@@ -622,10 +625,11 @@ def measure_lane(out, y, cmd, args):
     """:func:`measure_kernel` with the per-lane arguments ``args`` and the command ``cmd``; the
     tension peak column covers every step since the previous call (:data:`~tether_env.physics.measure.M_TENSION_PEAK`)."""
     p, atm, tp, dp, work, plane_p, plane_q, mu, r_planet, dydt, ten, flux, _ = args
-    measure_kernel(out, y, p, atm, tp, dp, cmd, plane_p, plane_q, mu, r_planet, dydt, ten, flux)
-    # the peak over the steps since the last measurement (and this state's own), then start afresh
-    out[ms.M_TENSION_PEAK] = max(work.peak[0], out[ms.M_TENSION_MAX])
+    # the peak over the steps since the last measurement, taken (and started afresh) first
+    peak = work.peak[0]
     work.peak[0] = -np.inf
+    measure_kernel(out, y, p, atm, tp, dp, cmd, plane_p, plane_q, mu, r_planet, dydt, ten, flux)
+    out[ms.M_TENSION_PEAK] = max(peak, out[ms.M_TENSION_MAX])  # and this state's own
 
 
 @njit(cache=True)

@@ -57,7 +57,10 @@ class ModelKernels(NamedTuple):
       ``y``; 0, or 1 if the state went non-finite (``y`` then holds the last finite state): what
       :meth:`TetherModel.advance` does with ``cmd`` held;
     - ``measure(out, y, cmd, args)``: the measurement row of ``y`` into ``out``
-      (:mod:`tether_env.physics.measure`);
+      (:mod:`tether_env.physics.measure`), including ``M_TENSION_PEAK``: the largest tension at
+      the integration steps since the previous ``measure`` call (``advance`` accumulates it in the
+      lane's work arrays, ``measure`` reads and resets it; the environment never lets it read below
+      ``M_TENSION_MAX``, so a model that does not track it is checked at the control steps only);
     - ``step_lanes(ys, cmds, out, dt, n_steps, lane_args, active, status)``: for every ``active[i]``
       in parallel (``prange``), ``status[i] = advance(ys[i], dt, n_steps, cmds[i], lane_args[i]) != 0``
       then ``measure(out[i], ys[i], cmds[i], lane_args[i])``; ``lane_args`` a numba typed List.
