@@ -52,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import model_choices
+from .common import benchmark_fingerprint, model_choices
 
 KNOT_TIMES = np.arange(0.0, 451.0, 50.0)  # s, the knots of agents.optimize_open_loop
 N_KNOTS = len(KNOT_TIMES)
@@ -188,23 +188,6 @@ def _classify(tried: list[dict], cfg) -> str:
     if all(r["max_temperature_K"] > cfg.temperature_limit_K for r in bound):
         return "temperature"
     return "other"
-
-
-def benchmark_fingerprint(scenario: str, dispersions: str, model: str) -> str:
-    """A hash of what a ceiling result is valid for: the benchmark scenario as loaded (every key,
-    file units; the tension check and the dispersion widths included), the dispersion set's table and
-    the model. ``agents.evaluate`` refuses a ceiling file whose fingerprint differs from the
-    benchmark it evaluates (a stale ceiling would compare policies with feasibility on other draws)."""
-    import hashlib
-
-    from tether_env.dispersions import DISPERSIONS
-    from tether_env.scenario import load_scenario, to_dict
-
-    raw = to_dict(load_scenario(scenario))
-    raw.pop("name", None)
-    text = json.dumps({"scenario": raw, "dispersions": [dispersions, DISPERSIONS[dispersions]], "model": model},
-                      sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def optimize_seed(flyer: BatchFlyer, seed: int, budget: int = 240, verify_step_fraction: float | None = 0.03125,

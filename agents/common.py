@@ -29,3 +29,21 @@ def model_choices() -> tuple[str, ...]:
 def command_range(scenario, mode: str) -> tuple[float, float]:
     """(lo, hi) of the deployer's command in ``mode`` (m/s or N)."""
     return dep.command_range(scenario.deployer, scenario.tether, mode)
+
+
+def benchmark_fingerprint(scenario: str, dispersions: str, model: str) -> str:
+    """A hash of what a ceiling result is valid for: the benchmark scenario as loaded (every key,
+    file units; the tension check and the dispersion widths included), the dispersion set's table and
+    the model. ``agents.evaluate`` refuses a ceiling file whose fingerprint differs from the
+    benchmark it evaluates (a stale ceiling would compare policies with feasibility on other draws)."""
+    import hashlib
+    import json
+
+    from tether_env.dispersions import DISPERSIONS
+    from tether_env.scenario import load_scenario, to_dict
+
+    raw = to_dict(load_scenario(scenario))
+    raw.pop("name", None)
+    text = json.dumps({"scenario": raw, "dispersions": [dispersions, DISPERSIONS[dispersions]], "model": model},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()

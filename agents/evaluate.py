@@ -91,7 +91,7 @@ def check_ceiling(path: str | Path, scenario: str, dispersions: str, model: str)
     model); a file without one is taken as it is."""
     import json
 
-    from .ceiling import benchmark_fingerprint
+    from .common import benchmark_fingerprint
 
     summary = json.loads(Path(path).read_text()).get("summary", {})
     have = summary.get("fingerprint")

@@ -1,24 +1,27 @@
 # The numerical predictor-corrector (agents/npc.py) for benchmark v1 (control_benchmark_v1):
 #   python -m agents.evaluate --policy npc:configs/policies/npc_v1.yaml --scenario control_benchmark_v1 ...
-# Each parameter with its reason. Tried on training seeds 0-19 (nominal; never evaluation seeds):
-# this file 14/20 within the working limits (passive 13/20, the v1 single schedule 13/20); a bias
-# range of 20 m/s 10/20 (the larger corrections overload the tether before the density estimate
-# settles), 20 m/s with 10 s decisions 13/20, 20 m/s with e_target 0.985 12/20; the tension
-# calibration (tau 10 s) 14/20, with sensing from 140 km 13/20: no measured gain, so both stay off.
+# Each parameter with its reason. Chosen on training seeds 0-39 (nominal; never evaluation seeds),
+# within the working limits: this file 20/40; passive 22/40, the v1 single schedule 24/40. Tried:
+# v0's parameters on the v1 schedule (e_target 0.97, no calibration) 17/40 (it over-brakes: e ~0.94,
+# and the tether goes over its limit); e_target 0.99 19/40; 0.99 with margin and limiter at 0.8 of
+# the working limit 14/40; this file with a 4 m/s bias range 16/40; on seeds 0-19, a 20 m/s bias
+# range 10/20 and sensing from 140 km 13/20 (against 14/20 for v0's parameters). The predictor-
+# corrector stays below passive: its failures are tension (over_limits), the dumbbell predictor
+# missing the lumped tether's peaks (agents/npc.py, issue notes).
 
 # The open-loop schedule the corrector biases: v1's best single schedule (agents.single_schedule),
-# the best any schedule that senses nothing does over the dispersions (its early shaping of the
-# libration included); the corrector only adds what the estimated density asks for.
+# the best any schedule that senses nothing does over the dispersions (hold to 150 s, ramp to a
+# 25 m/s pay-out by 200 s, hold); the corrector only adds what the estimated density asks for.
 base_schedule: configs/policies/open_loop_v1.yaml
 # A correction every 20 s: the drag pulse lasts ~150 s (180-330 s), so 7-8 corrections through it;
 # 10 s was not better (13/20) and costs twice the predictions.
 decision_dt_s: 20.0
-# Bias range: +-8 m/s on top of the base schedule (v1's reel reaches 50 m/s): larger biases
-# (20 m/s) lost 4 of 20 seeds to tension.
+# Bias range: +-8 m/s on top of the base schedule (v1's reel reaches 50 m/s): 20 m/s lost 4 of 20
+# seeds to tension, 4 m/s 4 of 40 to too little correction.
 bias_range_m_s: 8.0
-# The exit orbit aimed at: e 0.97 leaves margin to capture (e < 1) against the predictor's error
-# (the dumbbell brakes less than the lumped tether: its e is ~0.004 higher on the same pass).
-e_target: 0.97
+# The exit orbit aimed at: e 0.99, just bound with a margin against the predictor's error; every
+# bit of braking beyond capture costs tension (v0's 0.97 over-brakes v1's deeper pass: 17/40).
+e_target: 0.99
 # Predicted peaks are kept under 85 % of the working limit: the dumbbell's spring tension misses the
 # lumped tether's axial waves and reel transients, a few per cent up to ~10 %.
 tension_margin: 0.85
@@ -39,6 +42,9 @@ n_elements: 10
 exit_altitude_km: 140.0
 horizon_s: 700.0
 # The density estimate starts below 110 km, where the energy the pass loses per control step is
-# large against the predictor's own model error.
+# large against the predictor's own model error (from 140 km: 13/20 against 14/20).
 sensing_altitude_km: 110.0
-tension_calibration_tau_s: 0.0
+# Tension calibration: the measured load-cell tension over the on-board dumbbell's, filtered over
+# 10 s, scales the predicted peaks (the dumbbell misses the lumped tether's axial waves): 20/40
+# against 19/40 without.
+tension_calibration_tau_s: 10.0

@@ -274,3 +274,26 @@ def test_ppo_policy_observes_through_the_environment_with_thermal_off(tmp_path):
         assert np.all(np.isfinite(o))
         np.testing.assert_array_equal(o, obs)
         obs, *_ = env.step(np.array([0.2], dtype=np.float32))
+
+
+def test_npc_parameter_file_is_read_and_checked(tmp_path):
+    """``npc:<file.yaml>``: the benchmark's file loads with its base schedule; a bad key or value is a
+    ValueError naming the file and the key."""
+    from agents.npc import NPC
+    from agents.registry import check_policy_spec
+
+    pol = make_policy("npc:" + str(ROOT / "configs/policies/npc_v1.yaml"))
+    assert isinstance(pol, NPC) and pol.name == "npc:npc_v1.yaml"
+    assert pol.base_v.max() > 0.0  # the v1 single schedule pays out
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("e_targt: 0.99\n")
+    with pytest.raises(ValueError, match="unknown NPC parameter 'e_targt'"):
+        check_policy_spec(f"npc:{bad}")
+    bad.write_text("n_grid: 0\n")
+    with pytest.raises(ValueError, match="n_grid must be a positive integer"):
+        make_policy(f"npc:{bad}")
+    bad.write_text("base_schedule: nowhere.yaml\n")
+    with pytest.raises(ValueError, match="base_schedule 'nowhere.yaml'"):
+        make_policy(f"npc:{bad}")
+    with pytest.raises(ValueError, match="no such parameter file"):
+        make_policy(f"npc:{tmp_path / 'missing.yaml'}")
