@@ -235,17 +235,22 @@ class TetherAerocaptureEnv(gym.Env):
     ``run.settle_time_s``, observation scales: :attr:`limits`) follows that episode's scenario, as
     the same overrides at ``make`` would. Keys that fix the control or simulation step
     (``integrator.*`` step keys, ``run.output_dt_s``), ``model.kind`` and the state size are
-    refused with a ``ValueError``: pass them to ``make``.
+    refused with a ``ValueError``: pass them to ``make``, as are the dispersion widths
+    (``dispersion.*``).
 
     ## Version History
     - v1: the benchmark v1 scenario (``control_benchmark_v1``: deeper entry, 50 m/s reel, working
-      limit 90 % of the strength, step_fraction 0.125 so that the tension constraint does not depend
-      on the integrator step), with a measured per-seed ceiling (``agents.ceiling``;
-      ``configs/ceiling/``) and the ``hard`` and ``gram`` (Mars-GRAM) dispersion tiers. Default
-      physics: the tether's drag area from its unstrained length (docs/physics.md).
+      limit 90 % of the strength, the density's sigma of ln 0.10 in the main tier, the tension
+      limits read the control step's peak over every integration step (``mission.tension_check:
+      peak``) at step_fraction 0.125, so that the constraint does not depend on the integrator step),
+      with a measured per-seed ceiling (``agents.ceiling``; ``configs/ceiling/``, 0.935 on the main
+      tier) and the ``hard`` and ``gram`` (Mars-GRAM) dispersion tiers. Default physics: the
+      tether's drag area from its unstrained length (docs/physics.md).
     - v0: initial release (lumped and dumbbell models, rate and tension reel commands, constraint
       costs, dispersions, native vector environment, state snapshots, rendering) on
-      ``control_benchmark``; kept working as it was (its numbers moved with the drag-area default).
+      ``control_benchmark``; kept working as it was (its numbers moved with the drag-area default;
+      ``mission.tension_check: control_step``, its limits read at the control steps' ends as
+      always; snapshots are format version 1 since the measurement row gained the peak).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
