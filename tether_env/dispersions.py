@@ -49,6 +49,7 @@ Values are clipped to the scenario's allowed ranges where a tail could leave the
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -103,7 +104,7 @@ def width(scenario, par: float | str) -> float:
     if isinstance(par, str):
         section, key = par.split(".")
         obj = getattr(scenario, section)
-        for f in __import__("dataclasses").fields(obj):
+        for f in dataclasses.fields(obj):
             if f.metadata["key"] == key:
                 return float(getattr(obj, f.name))
         raise KeyError(par)  # pragma: no cover - table is static
