@@ -425,6 +425,60 @@ def export(out: Path, path: Path, seeds: list[int]) -> Path:
     return path
 
 
+def revalidate(path: Path, note: str, batch: int = 50) -> dict:
+    """Re-fly every seed's recorded schedule of a per-seed result file (an :func:`export` file)
+    under the benchmark as it is now, and re-stamp the file if the result still holds.
+
+    For a change of the benchmark's numerics that should not move results (a new scenario key, a
+    different integration scheme), a new search is not needed if each seed's recorded optimum keeps
+    its verdict: a feasible seed's schedule is still within limits (so the seed stays feasible) and an
+    infeasible seed's least-violating schedule still fails. Then the file gets the current
+    fingerprint, each row's ``best`` the re-flown numbers, and ``summary["revalidations"]`` a
+    record (``note``, the previous fingerprint, the largest changes). If any verdict flips the file
+    is left as it was and ValueError names the seeds: the ceiling must be searched again (an
+    infeasible seed that now passes could only raise it, a feasible one that fails lowers it)."""
+    import datetime
+
+    path = Path(path)
+    data = json.loads(path.read_text())
+    summary, rows = data["summary"], data["rows"]
+    knots = np.asarray(summary.get("knot_times_s", KNOT_TIMES), dtype=float)
+    if not np.array_equal(knots, KNOT_TIMES):
+        raise ValueError(f"{path}: knot times {knots.tolist()} are not this tool's {KNOT_TIMES.tolist()}")
+    flyer = BatchFlyer(summary["scenario"], summary["dispersions"], summary["model"])
+    vmax = flyer.cfg.command_range[1]  # the knots are m/s; the flyer takes fractions of the top speed
+    X, seeds = [], []
+    for r in rows:
+        k = np.asarray(r["schedule_knots_m_s"], dtype=float)
+        if not np.allclose(k[:, 0], KNOT_TIMES):
+            raise ValueError(f"{path}: seed {r['seed']}'s schedule is not on the knot times")
+        X.append(k[:, 1])
+        seeds.append(int(r["seed"]))
+    X = np.asarray(X)
+    res: list[dict] = []
+    for i in range(0, len(rows), batch):
+        res += flyer.fly(X[i:i + batch] / vmax, seeds[i:i + batch])
+    flips = [r["seed"] for r, o in zip(rows, res) if bool(r["feasible"]) != bool(o["feasible"])]
+    if flips:
+        raise ValueError(f"{path}: {len(flips)} seeds change verdict under the benchmark as it is now "
+                         f"(seeds {flips[:10]}{' ...' if len(flips) > 10 else ''}); search the ceiling again")
+    ratio = np.array([o["max_tension_N"] / r["best"]["max_tension_N"] for r, o in zip(rows, res)])
+    d_temp = max(abs(o["max_temperature_K"] - r["best"]["max_temperature_K"]) for r, o in zip(rows, res))
+    d_e = max(abs(o["eccentricity"] - r["best"]["eccentricity"]) for r, o in zip(rows, res))
+    record = {"date": datetime.date.today().isoformat(), "note": note,
+              "previous_fingerprint": summary.get("fingerprint"), "seeds": len(rows), "verdicts_changed": 0,
+              "peak_tension_ratio_range": [float(ratio.min()), float(ratio.max())],
+              "max_temperature_change_K": float(d_temp), "max_eccentricity_change": float(d_e)}
+    for r, o in zip(rows, res):
+        for k in r["best"]:
+            if k in o:
+                r["best"][k] = o[k]
+    summary["fingerprint"] = benchmark_fingerprint(summary["scenario"], summary["dispersions"], summary["model"])
+    summary.setdefault("revalidations", []).append(record)
+    path.write_text(json.dumps(data, indent=0, separators=(",", ":")) + "\n")
+    return record
+
+
 def _plot(out: Path, rows: list[dict]) -> None:
     import matplotlib
 
@@ -471,15 +525,36 @@ def main(argv=None) -> int:
     ap.add_argument("--address", default=None, help="dask scheduler address (default: a local cluster)")
     ap.add_argument("--verify-step-fraction", type=float, default=0.03125,
                     help="re-fly feasible schedules at this step fraction (0: skip)")
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out", default=None, help="the run's folder (required unless --revalidate)")
     ap.add_argument("--export", default=None,
                     help="also write the per-seed results as one file (e.g. configs/ceiling/<scenario>-<tier>-<model>.json,"
                          " which agents.evaluate reads)")
     ap.add_argument("--warm-start", default=None, metavar="FILE",
                     help="a per-seed result file of an earlier run (an --export file): each seed flies its "
                          "recorded schedule first and stops there if it is within limits")
+    ap.add_argument("--revalidate", default=None, metavar="FILE",
+                    help="instead of a search: re-fly FILE's (an --export file's) recorded schedules under the "
+                         "benchmark as it is now and, if no seed's verdict changes, re-stamp FILE with the current "
+                         "fingerprint and the re-flown numbers (exit 1 and FILE unchanged otherwise)")
+    ap.add_argument("--note", default="", help="with --revalidate: what changed in the benchmark (recorded)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
+    if args.revalidate is not None:
+        try:
+            rec = revalidate(Path(args.revalidate), args.note)
+        except (OSError, KeyError, TypeError) as exc:
+            ap.error(f"--revalidate {args.revalidate}: not a per-seed result file of agents.ceiling ({exc})")
+        except ValueError as exc:
+            print(f"not revalidated: {exc}", file=sys.stderr)
+            return 1
+        lo, hi = rec["peak_tension_ratio_range"]
+        print(f"revalidated {args.revalidate}: {rec['seeds']} seeds, no verdict changed; peak tension ratio "
+              f"[{lo:.6f}, {hi:.6f}], temperature within {rec['max_temperature_change_K']:.3g} K, eccentricity "
+              f"within {rec['max_eccentricity_change']:.2g}; fingerprint {rec['previous_fingerprint'][:12]} -> "
+              f"{json.loads(Path(args.revalidate).read_text())['summary']['fingerprint'][:12]}")
+        return 0
+    if args.out is None:
+        ap.error("--out is required (unless --revalidate)")
     try:  # an unknown scenario or a bad key: exit 2 with the message, before any episode
         from tether_env.envs.core import build_config
 

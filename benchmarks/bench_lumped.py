@@ -12,8 +12,12 @@ Figures, for the paper's 30 masses at a state near periapsis (t = 280 s, drag ac
   in one ``advance`` call, and its multiple of real time (paper_calibrated too, for comparison);
   ``--step-fraction`` overrides ``integrator.step_fraction`` to time a proposed default step.
 
-Acceptance targets (the issue): jitted RHS >= 50x faster than numpy; the 600 s pass >= 5000x real
-time. Every time is the best of several repeats; CPU (process) time is reported beside wall time
+The pass is timed by each scheme in the same run: the default thermal multirate RK4
+(``integrator.thermal_dt_s``), the every-stage RK4 (``thermal_dt_s: null``, the baseline) and
+velocity Verlet (``integrator.method: verlet``).
+
+Acceptance targets: jitted RHS >= 50x faster than numpy; the 600 s paper_thermal pass >= 12000x real
+time at the default settings (issue 15; the accuracy is asserted by tests/physics/test_integrators.py). Every time is the best of several repeats; CPU (process) time is reported beside wall time
 because the development machine is shared. Run with OPENBLAS_NUM_THREADS=1 to keep numpy's BLAS
 threads from spinning beside the kernel.
 """
@@ -126,17 +130,24 @@ def main():
     step = {} if args.step_fraction is None else {"integrator.step_fraction": args.step_fraction}
     cold = lm.LumpedModel(load_scenario("paper_calibrated", {"model.kind": "lumped", **step}))
     hot = lm.LumpedModel(load_scenario("paper_thermal", step))
+    every = lm.LumpedModel(load_scenario("paper_thermal", {**step, "integrator.thermal_dt_s": None}))
+    verlet = lm.LumpedModel(load_scenario("paper_thermal", {**step, "integrator.method": "verlet"}))
     print(f"n = {cold.n} masses; default dt = {cold.default_dt():.5f} s "
           f"(step_fraction {cold.scenario.integrator.step_fraction:g} x the chain's stability limit "
           f"{cold.dt_stability_initial_s:.5f} s; worst case over the reel's range {cold.dt_stability_s:.5f} s)")
     k0, n0 = bench_rhs("paper_calibrated (thermal off)", cold, args.quick)
     k1, n1 = bench_rhs("paper_thermal (thermal on)", hot, args.quick)
     x0 = bench_pass("paper_calibrated (thermal off)", cold)
-    x1 = bench_pass("paper_thermal (thermal on)", hot)
+    th = hot.scenario.integrator.thermal_dt_s
+    x1 = bench_pass(f"paper_thermal, multirate {th:g} s", hot)
+    xe = bench_pass("paper_thermal, every stage", every)
+    xv = bench_pass("paper_thermal, verlet", verlet)
+    print(f"paper_thermal pass: the default thermal multirate scheme is {x1 / xe:.2f}x the every-stage scheme "
+          f"(the baseline, same run); velocity Verlet at its default step {xv / xe:.2f}x")
     print("targets: RHS >= 50x numpy: "
           f"{'met' if min(n0 / k0, n1 / k1) >= 50 else 'MISSED'} ({n0 / k0:.0f}x off, {n1 / k1:.0f}x on); "
-          f"paper_thermal pass >= 5000x real time: {'met' if x1 >= 5000 else 'MISSED'} ({x1:.0f}x; "
-          f"thermal off {x0:.0f}x)")
+          f"paper_thermal pass >= 12000x real time (issue 15): {'met' if x1 >= 12000 else 'MISSED'} "
+          f"({x1:.0f}x; every stage {xe:.0f}x; thermal off {x0:.0f}x)")
 
 
 if __name__ == "__main__":

@@ -290,15 +290,25 @@ class MissionConfig:
             "(benchmark v0's original convention, which a spike between two control steps escapes)")
 
 
+#: the integrator methods the compiled fixed-step kernels run (the rest: scipy's adaptive reference)
+FIXED_STEP_METHODS = ("rk4", "verlet")
+
+
 @dataclass(frozen=True)
 class IntegratorConfig:
     """Time integration: fixed-step RK4 kernel, or scipy's DOP853 as the reference."""
 
-    method: str = spec("method", choices=("rk4", "dop853"))
+    method: str = spec("method", choices=("rk4", "verlet", "dop853"),
+                        doc="rk4 and verlet (lumped model only) are the compiled fixed-step kernels; dop853 the adaptive reference")
     dt_s: float | None = spec("dt_s", lo=0.0, lo_open=True, optional=True, default=None,
                               doc="null: derived from the stability limit and step_fraction")
     step_fraction: float = spec("step_fraction", lo=0.0, lo_open=True, hi=1.0, default=0.75,
                                 doc="default step as a fraction of the RK4 stability limit")
+    thermal_dt_s: float | None = spec(
+        "thermal_dt_s", lo=0.0, lo_open=True, optional=True, default=0.25,
+        doc="lumped rk4: the thermal multirate step, s (the heat fluxes evaluated once per this many "
+            "seconds, rounded down to whole RK4 steps, temperatures by Heun's scheme over it); null: "
+            "the fluxes at every RK4 stage")
     max_dt_s: float = spec("max_dt_s", lo=0.0, lo_open=True, default=0.1,
                            doc="accuracy cap on the default step (resolves the drag pulse)")
     rtol: float = spec("rtol", lo=1e-14, hi=1e-2, default=1e-10)
@@ -630,7 +640,7 @@ def _read_raw(path: Path, seen: tuple[Path, ...] = ()) -> dict:
     base = raw.pop("base", None)
     if base is None:
         return raw
-    if not isinstance(base, str) or not base.strip():
+    if not isinstance(base, str) or not base.strip() or "\x00" in base:
         raise ScenarioError(f"{path}: key 'base': value {base!r} is not a file name; expected the path of "
                             f"another scenario file, relative to this one (e.g. base: paper_table1.yaml)")
     base_path = (path.parent / base).resolve()

@@ -25,7 +25,7 @@ from tether_env.physics.model import TetherModel
 from tether_env.physics.orbit import orbit_elements
 from tether_env.physics.registry import make_model  # noqa: F401 - re-exported (tether_env.make_model)
 from tether_env.policies import Policy
-from tether_env.scenario import Scenario, load_scenario
+from tether_env.scenario import FIXED_STEP_METHODS, Scenario, load_scenario
 
 #: simulate warns when the estimated recording is larger than this, bytes
 RECORD_WARN_BYTES = 500e6
@@ -116,7 +116,7 @@ class Integrator:
         self.y = y0.copy()
         self.t = 0.0
         self.method = method
-        if method == "rk4":
+        if method in FIXED_STEP_METHODS:
             if dt is None:
                 # the default step, shortened so that a whole number of steps fills each output
                 # interval (n_substeps derived, never typed; one kernel call per interval)
@@ -129,11 +129,11 @@ class Integrator:
             self._max_step = max_step
             self._h = None
         else:
-            raise ValueError(f"integrator.method: {method!r} is not one of 'rk4', 'dop853'")
+            raise ValueError(f"integrator.method: {method!r} is not one of 'rk4', 'verlet', 'dop853'")
 
     def step_to(self, t_next: float) -> bool:
         """Advance to ``t_next``; False on a non-finite state or a solver failure."""
-        if self.method == "rk4":
+        if self.method in FIXED_STEP_METHODS:
             # n whole steps then one shorter step: the output grid is hit exactly
             n = int(math.floor((t_next - self.t) / self.dt * (1.0 + 1e-12)))
             ok = True
@@ -216,7 +216,7 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
 
         bar = tqdm(total=None, unit="sim-s", desc=f"simulate {scn.name} ({scn.model.kind})")
     kern = model.kernels
-    compiled = integ.method == "rk4" and kern is not None and kern.sample is not None
+    compiled = integ.method in FIXED_STEP_METHODS and kern is not None and kern.sample is not None
     try:
         sample = _sample_compiled if compiled else _sample_python
         series, outcome = sample(scn, model, integ, command, bar, record_states)

@@ -54,9 +54,13 @@ def test_the_limits_see_every_integration_step():
     snap check read) is the largest tension at any integration step of the control step (the window
     (t_k, t_k+1]): the same pass flown with one integration step per control step reads, as the
     largest of its end-of-step tensions over those substeps, the same number."""
-    coarse = TetherAerocaptureEnv(scenario="control_benchmark_v1")
+    # the every-stage thermal scheme: the multirate one closes its macro step at each call's end, so
+    # one call of n steps and n calls of one step differ in the temperatures' rounding (~1e-9)
+    every = {"integrator.thermal_dt_s": None}
+    coarse = TetherAerocaptureEnv(scenario="control_benchmark_v1", overrides=every)
     n = coarse.unwrapped.cfg.n_substeps
-    fine = TetherAerocaptureEnv(scenario="control_benchmark_v1", ctrl_dt_s=coarse.unwrapped.cfg.sim_dt_s)
+    fine = TetherAerocaptureEnv(scenario="control_benchmark_v1", ctrl_dt_s=coarse.unwrapped.cfg.sim_dt_s,
+                                overrides=every)
     assert fine.unwrapped.cfg.n_substeps == 1
     coarse.reset(seed=0)
     fine.reset(seed=0)

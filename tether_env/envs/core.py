@@ -30,7 +30,7 @@ from tether_env.physics import deployer as dep
 from tether_env.physics import registry
 from tether_env.physics.measure import POLICY_COLUMNS, measure_python
 from tether_env.physics.registry import make_model
-from tether_env.scenario import Scenario, ScenarioError, load_scenario
+from tether_env.scenario import FIXED_STEP_METHODS, Scenario, ScenarioError, load_scenario
 
 #: ``info["outcome"]`` by outcome code (:data:`tether_env.envs.kernels.RUNNING` ...; None while the
 #: episode runs)
@@ -242,9 +242,9 @@ def build_config(scenario="control_benchmark", model: str = "lumped", action_mod
     if ov["model.kind"] != model:
         raise ValueError(f"overrides['model.kind'] = {ov['model.kind']!r} contradicts model={model!r}")
     scn = load_scenario(scenario, ov)
-    if scn.integrator.method != "rk4":
+    if scn.integrator.method not in FIXED_STEP_METHODS:
         raise ScenarioError(f"{scn.source}: key 'integrator.method': value {scn.integrator.method!r} is not "
-                            f"supported by the environment; it steps the fixed-step kernel, use 'rk4'")
+                            f"supported by the environment; it steps the fixed-step kernels, use one of {FIXED_STEP_METHODS}")
     base_model = make_model(scn)
     ctrl = scn.run.control_dt_s if ctrl_dt_s is None else _finite_number("ctrl_dt_s", ctrl_dt_s, lo=0.0)
     lim = episode_limits(scn, base_model.dp, action_mode, ctrl)  # checks ctrl against run.max_time_s

@@ -660,6 +660,9 @@ class DumbbellModel(TetherModel):
         if scn.approach.inclination_rad != 0.0:
             raise ValueError("approach.inclination_deg: the dumbbell models are planar; it must be 0 "
                              "(use model.kind=lumped for an inclined orbit)")
+        if scn.integrator.method == "verlet":
+            raise ValueError("integrator.method: 'verlet' is the lumped model's integrator; the dumbbell "
+                             "models take 'rk4' or 'dop853'")
         self.kind = kind
         self.rigid = kind == "rigid"
         n = scn.model.n_elements

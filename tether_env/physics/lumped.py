@@ -159,6 +159,8 @@ from tether_env.physics.lumped_kernels import (  # noqa: F401 - the kernels, imp
     step_lanes,
 )
 from tether_env.physics.lumped_layout import (  # noqa: F401 - the layout, importable from here
+    SCHEME_RK4,
+    SCHEME_VERLET,
     MERGE_FRACTION,
     SPLIT_FRACTION,
     LumpedParams,
@@ -267,7 +269,13 @@ class LumpedModel(LumpedStability, TetherModel):
             t_ref=t_ref,
             heat_capacity_per_m=float(rho_lin * scn.thermal.specific_heat_J_kg_K),
             t_reel=float(t_reel) if t_reel is not None else t_ref,
+            scheme=SCHEME_VERLET if scn.integrator.method == "verlet" else SCHEME_RK4,
+            thermal_dt=float(scn.integrator.thermal_dt_s or 0.0),
         )
+        if self.p.scheme == SCHEME_VERLET and self.p.damping_c != 0.0:
+            raise ValueError(
+                f"integrator.method: 'verlet' needs tether.damping_ratio 0 (got {tet.damping_ratio:g}): its "
+                "step is exact velocity Verlet only for forces that depend on positions; use 'rk4' with damping")
         self.T0 = th.initial_temperature(scn, self.tp)
         self._work = make_work(n_max)
         self._eval_buffers = (np.zeros(self.n_state), np.zeros(n_max - 1), np.zeros((n_max - 1, 6)))

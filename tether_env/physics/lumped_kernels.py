@@ -17,7 +17,7 @@ from tether_env.physics import pass_rules as OUT
 from tether_env.physics import recording as rec
 from tether_env.physics import thermal as th
 from tether_env.physics._jit import njit
-from tether_env.physics.lumped_layout import RhsScratch, end_masses, last_rest_length, reel_offset, temp_offset, vel_offset
+from tether_env.physics.lumped_layout import SCHEME_VERLET, RhsScratch, end_masses, last_rest_length, reel_offset, temp_offset, vel_offset
 from tether_env.physics.model import ModelKernels
 
 # The atmosphere's own kernel, compiled from its own source for numba-IR inlining into rhs_core
@@ -36,6 +36,22 @@ _end_masses = njit(inline="always")(end_masses)
 
 @njit(cache=True, error_model="numpy")
 def rhs_core(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws):
+    """dy/dt of the lumped tether (:func:`_rhs_impl`, thermal rates computed: the documentation is
+    there)."""
+    _rhs_impl(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, ws.rest[:0])
+
+
+@njit(cache=True, error_model="numpy")
+def rhs_held(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held):
+    """dy/dt of the lumped tether with the temperatures' rates taken from ``held`` (K/s, one per
+    active element) instead of computed: the mechanical stages of the thermal multirate scheme
+    (:func:`advance_kernel`). The temperatures still strain the springs; ``fluxes`` is left as
+    it was."""
+    _rhs_impl(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held)
+
+
+@njit(inline="always", error_model="numpy")
+def _rhs_impl(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held):
     """dy/dt of the lumped tether (eqs. 17-23 and 25, the reel and its mass transfer), with
     caller-provided scratch ``ws``.
 
@@ -58,6 +74,8 @@ def rhs_core(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws):
         W/m, in the order of :data:`tether_env.physics.thermal.FLUX_NAMES` (zeros when the thermal
         model is off)
     ws : RhsScratch from :func:`make_scratch`, overwritten
+    held : (0,) to compute the thermal rates; else (>= N - 1,) the temperatures' rates to use, K/s
+        (:func:`rhs_held`)
     """
     nm = p.n_max
     iv = _vel_offset(nm)  # first velocity component
@@ -212,7 +230,10 @@ def rhs_core(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws):
         dydt[b + 2] = g * y[3 * k + 2] + fz * im
 
     # thermal elements, eq. (25): centre = midpoint, v_rel = mean of the two beads', rho at the centre
-    if p.thermal:
+    if p.thermal and held.shape[0] > 0:
+        for j in range(nseg):
+            dydt[it + j] = held[j]
+    elif p.thermal:
         for j in range(nseg):
             a = 3 * j
             c = a + 3
@@ -279,6 +300,14 @@ def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, tension, fluxes):
     rhs_core(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws)
 
 
+@njit(inline="always")
+def _remesh_due(y, p):
+    """Whether :func:`remesh` would split or merge ``y`` (its conditions, without the change)."""
+    n = int(y[_reel_offset(p.n_max) + 3])
+    lam = _last_rest_length(y[_reel_offset(p.n_max)], n, p)
+    return (lam > p.split_len and n < p.n_max) or (lam < p.merge_len and n > 2)
+
+
 @njit(cache=True, error_model="numpy")
 def remesh(y, p):
     """Split or merge the orbiter-side segment when its rest length leaves the band
@@ -334,6 +363,88 @@ def remesh(y, p):
 
 
 @njit(cache=True, error_model="numpy")
+def verlet_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
+    """Velocity Verlet for ``n_steps`` steps of ``dt`` (s), in place on ``y``, with the same end
+    stops, remeshing, peak and status as :func:`advance_kernel` (its ``p.scheme ==
+    SCHEME_VERLET`` branch; the scheme: :mod:`tether_env.physics.lumped`, "Time integration").
+
+    One right-hand side per step. With ``a = f(x, v, T, reel)`` from the previous evaluation:
+    positions (and the reel's deployed length) drift by ``h v + h^2 a / 2``; every other component
+    (velocities, temperatures, reel speed and work) is predicted by Euler, ``v + h a``; ``f`` is
+    evaluated once at that point, and the other components are corrected by the trapezoid,
+    ``v + h (a + a') / 2``. The springs and gravity depend on positions only, so for them this is
+    exactly velocity Verlet (symplectic: the axial waves keep their amplitude; stable for
+    ``omega h < 2``); the velocity-dependent forces (drag, the reel's mass transfer) and the
+    temperatures are Heun's second-order scheme. The evaluation is reused as the next step's
+    ``a`` (first same as last), and redone where the end stops or the remeshing changed the state
+    and at the start of every call (so a call depends on ``y`` alone).
+    """
+    ns = y.shape[0]
+    nm = p.n_max
+    iv = _vel_offset(nm)
+    il = _reel_offset(nm)
+    st = work.stages
+    y0 = st[0]
+    yp = st[1]
+    a0 = st[2]
+    a1 = st[3]
+    tension = work.tension
+    fluxes = work.fluxes
+    ws = work.scratch
+    h2 = 0.5 * dt
+    peak = work.peak[0]
+    rhs_core(y, p, atm, tp, dp, cmd, a0, tension, fluxes, ws)
+    for step in range(n_steps):
+        n = int(y[il + 3])
+        for i in range(ns):
+            y0[i] = y[i]
+        # drift: x + h (v + h a / 2) for the active positions and the deployed length
+        for i in range(3 * n):
+            yp[i] = y0[i] + dt * (y0[iv + i] + h2 * a0[iv + i])
+        for i in range(3 * n, iv):
+            yp[i] = y0[i]
+        for i in range(iv, ns):
+            yp[i] = y0[i] + dt * a0[i]
+        yp[il] = y0[il] + dt * (a0[il] + h2 * a0[il + 1])
+        rhs_core(yp, p, atm, tp, dp, cmd, a1, tension, fluxes, ws)
+        # the tension at the new positions: the window (t_k, t_k+1] (see advance_kernel)
+        for j in range(n - 1):
+            peak = max(peak, tension[j])
+        total = 0.0
+        for i in range(iv):
+            v = yp[i]
+            y[i] = v
+            total += v
+        for i in range(iv, ns):
+            v = y0[i] + h2 * (a0[i] + a1[i])
+            y[i] = v
+            total += v
+        y[il] = yp[il]
+        total += yp[il]
+        if not math.isfinite(total):
+            for i in range(ns):
+                y[i] = y0[i]
+            work.peak[0] = peak
+            return 1
+        length, speed = dep.clamp(y[il], y[il + 1], dp)
+        moved = length != y[il] or speed != y[il + 1]
+        y[il] = length
+        y[il + 1] = speed
+        ev = remesh(y, p)
+        if ev > 0:
+            work.events[0] += 1
+        elif ev < 0:
+            work.events[1] += 1
+        if moved or ev != 0:
+            rhs_core(y, p, atm, tp, dp, cmd, a0, tension, fluxes, ws)
+        else:
+            for i in range(ns):
+                a0[i] = a1[i]
+    work.peak[0] = peak
+    return 0
+
+
+@njit(cache=True, error_model="numpy")
 def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     """Classical RK4 for ``n_steps`` steps of ``dt`` (s), in place on ``y``; after each step the
     reel's end stops (:func:`tether_env.physics.deployer.clamp`) and :func:`remesh`.
@@ -354,12 +465,16 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     status : 0 if every step stayed finite; 1 if a step produced a non-finite state, in which case
         ``y`` is left at the last finite state (the start of that step)
     """
+    if p.scheme == SCHEME_VERLET:
+        return verlet_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work)
     ns = y.shape[0]
+    it = _temp_offset(p.n_max)
     il = _reel_offset(p.n_max)
     st = work.stages
     tension = work.tension
     fluxes = work.fluxes
     ws = work.scratch
+    held = work.held
     y0 = st[0]
     yt = st[1]
     acc = st[2]
@@ -367,10 +482,35 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     h2 = 0.5 * dt
     h6 = dt / 6.0
     peak = work.peak[0]
+    # thermal multirate (p.thermal_dt > 0): the temperatures' rates are evaluated only at the nodes
+    # of a macro step of k_th RK4 steps and held over it (the four stages advance T linearly); the
+    # next node's rates correct the macro step by the trapezoid, T += H (g_1 - g_0) / 2 (Heun's
+    # second-order scheme, its last evaluation reused as the next macro step's g_0). A macro step
+    # also closes before a remeshing (the elements change) and at the call's end (a call depends on
+    # y alone), with one extra evaluation there.
+    multirate = p.thermal and p.thermal_dt > 0.0
+    k_th = max(1, int(p.thermal_dt / dt * (1.0 + 1e-12))) if multirate else 1
+    since = 0  # RK4 steps since the macro step's node
+    h_macro = 0.0  # the macro step's length so far, s
+    pending = False  # the macro step in progress still owes its correction
     for step in range(n_steps):
         for i in range(ns):
             y0[i] = y[i]
-        rhs_core(y0, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
+        if not multirate:
+            rhs_core(y0, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
+        elif since == 0:
+            rhs_core(y0, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
+            nseg = int(y0[il + 3]) - 1
+            if pending:  # the deferred correction of the macro step that ended here
+                for j in range(nseg):
+                    y0[it + j] += 0.5 * h_macro * (k[it + j] - held[j])
+                    y[it + j] = y0[it + j]
+            for j in range(nseg):
+                held[j] = k[it + j]
+            pending = True
+            h_macro = 0.0
+        else:
+            rhs_held(y0, p, atm, tp, dp, cmd, k, tension, fluxes, ws, held)
         # the control step's tension peak, sampled at every step's start state (the first stage)
         # after the call's first (the previous measurement's state): the window (t_k, t_k+1],
         # closed by measure_lane, so the working limit sees a spike between two control steps and a
@@ -381,15 +521,24 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
         for i in range(ns):
             acc[i] = k[i]
             yt[i] = y0[i] + h2 * k[i]
-        rhs_core(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
+        if multirate:
+            rhs_held(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, held)
+        else:
+            rhs_core(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
         for i in range(ns):
             acc[i] += 2.0 * k[i]
             yt[i] = y0[i] + h2 * k[i]
-        rhs_core(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
+        if multirate:
+            rhs_held(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, held)
+        else:
+            rhs_core(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
         for i in range(ns):
             acc[i] += 2.0 * k[i]
             yt[i] = y0[i] + dt * k[i]
-        rhs_core(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
+        if multirate:
+            rhs_held(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, held)
+        else:
+            rhs_core(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
         total = 0.0
         for i in range(ns):
             v = y0[i] + h6 * (acc[i] + k[i])
@@ -402,6 +551,18 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
             work.peak[0] = peak
             return 1
         y[il], y[il + 1] = dep.clamp(y[il], y[il + 1], dp)
+        if multirate:
+            since += 1
+            h_macro += dt
+            if step == n_steps - 1 or _remesh_due(y, p):
+                # close the macro step now, with an evaluation at the end state
+                rhs_core(y, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
+                for j in range(int(y[il + 3]) - 1):
+                    y[it + j] += 0.5 * h_macro * (k[it + j] - held[j])
+                pending = False
+                since = 0
+            elif since == k_th:
+                since = 0
         ev = remesh(y, p)
         if ev > 0:
             work.events[0] += 1

@@ -8,6 +8,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+#: LumpedParams.scheme: classical RK4, or velocity Verlet (lumped_kernels.verlet_kernel)
+SCHEME_RK4 = 0
+SCHEME_VERLET = 1
+
 #: the orbiter-side segment is split above SPLIT_FRACTION x l_s and merged below MERGE_FRACTION x l_s
 SPLIT_FRACTION = 1.5
 MERGE_FRACTION = 0.5
@@ -44,6 +48,8 @@ class LumpedParams(NamedTuple):
     t_ref: float  # reference temperature of the rest lengths, K
     heat_capacity_per_m: float  # rho_lin * c_m, J/(m K)
     t_reel: float  # temperature of the tether leaving the reel, K
+    scheme: int = 0  # time integration of advance_kernel: SCHEME_RK4 or SCHEME_VERLET
+    thermal_dt: float = 0.0  # RK4's thermal macro step, s (0: the thermal rates at every stage)
 
 
 class RhsScratch(NamedTuple):
@@ -64,6 +70,7 @@ class Rk4Work(NamedTuple):
     scratch: RhsScratch
     events: np.ndarray  # (2,) int64: splits and merges done by advance_kernel (accumulated)
     peak: np.ndarray  # (1,): largest segment tension at the start of any step since the last measure_lane, N
+    held: np.ndarray  # (n_max - 1,): the thermal multirate scheme's held temperature rates, K/s
 
 
 def vel_offset(n_max):
@@ -101,7 +108,7 @@ def make_scratch(n_max: int) -> RhsScratch:
 def make_work(n_max: int) -> Rk4Work:
     """The preallocated work arrays of :func:`advance_kernel` for up to ``n_max`` beads."""
     return Rk4Work(np.zeros((4, n_state(n_max))), np.zeros(n_max - 1), np.zeros((n_max - 1, 6)),
-                   make_scratch(n_max), np.zeros(2, dtype=np.int64), np.full(1, -np.inf))
+                   make_scratch(n_max), np.zeros(2, dtype=np.int64), np.full(1, -np.inf), np.zeros(n_max - 1))
 
 
 def last_rest_length(length_deployed, n_active, p):

@@ -8,10 +8,12 @@ import math
 
 import numpy as np
 
-from tether_env.physics.lumped_layout import MERGE_FRACTION, SPLIT_FRACTION
+from tether_env.physics.lumped_layout import MERGE_FRACTION, SCHEME_VERLET, SPLIT_FRACTION
 
 #: RK4's stability limit on the imaginary axis: |lambda dt| <= 2 sqrt(2).
 RK4_IMAG_LIMIT = 2.0 * math.sqrt(2.0)
+#: velocity Verlet's stability limit for an undamped oscillator: omega dt < 2.
+VERLET_LIMIT = 2.0
 
 
 class LumpedStability:
@@ -90,6 +92,8 @@ class LumpedStability:
         K = chain(self.p.ea / rest)
         s = 1.0 / np.sqrt(mass)
         w2 = np.linalg.eigvalsh(s[:, None] * K * s[None, :])
+        if self.p.scheme == SCHEME_VERLET:  # omega dt < 2 (undamped only: LumpedModel refuses damping)
+            return VERLET_LIMIT / math.sqrt(float(w2.max()))
         undamped = RK4_IMAG_LIMIT / math.sqrt(float(w2.max()))
         if self.p.damping_c == 0.0:
             return undamped
