@@ -213,3 +213,36 @@ def test_a_stale_ceiling_file_is_refused(tmp_path):
     with pytest.raises(ValueError, match="another version"):
         check_ceiling(stale, "control_benchmark_v1", "nominal", "lumped")
     assert benchmark_fingerprint("control_benchmark_v1", "hard", "lumped") != data["summary"]["fingerprint"]
+
+
+def test_revalidate_restamps_only_when_no_verdict_changes(tmp_path):
+    """agents.ceiling --revalidate: a file whose recorded schedules keep their verdicts under the
+    benchmark as it is gets the current fingerprint and a record; one where a verdict would change
+    (here: a feasible seed recorded as infeasible) is left as it was, with the seed named."""
+    import json
+
+    from agents.ceiling import revalidate
+    from agents.common import benchmark_fingerprint
+    from agents.evaluate import ceiling_file
+
+    data = json.loads(ceiling_file("control_benchmark_v1", "nominal", "lumped").read_text())
+    feasible = [r for r in data["rows"] if r["feasible"]][:2]
+    infeasible = [r for r in data["rows"] if not r["feasible"]][:1]
+    data["rows"] = feasible + infeasible
+    data["summary"]["fingerprint"] = "stale"
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(data))
+    rec = revalidate(good, "test")
+    out = json.loads(good.read_text())
+    assert out["summary"]["fingerprint"] == benchmark_fingerprint("control_benchmark_v1", "nominal", "lumped")
+    assert out["summary"]["revalidations"][-1]["previous_fingerprint"] == "stale"
+    assert rec["verdicts_changed"] == 0 and rec["seeds"] == 3
+    lo, hi = rec["peak_tension_ratio_range"]
+    assert 0.999 < lo <= hi < 1.001
+    data["rows"][0]["feasible"] = False
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    before = bad.read_text()
+    with pytest.raises(ValueError, match=str(data["rows"][0]["seed"])):
+        revalidate(bad, "test")
+    assert bad.read_text() == before
