@@ -44,8 +44,11 @@ def _actions(n_steps: int, n_lanes: int, seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).uniform(-0.3, 0.3, (n_steps, n_lanes, 1)).astype(np.float32)
 
 
-def bench_single(env_id: str, n_steps: int, repeats: int, scenario: str) -> float:
-    env = gym.make(env_id, scenario=scenario, ctrl_dt_s=1.0)
+EVERY_STAGE = {"integrator.thermal_dt_s": None}  # the baseline: the heat fluxes at every RK4 stage
+
+
+def bench_single(env_id: str, n_steps: int, repeats: int, scenario: str, overrides: dict | None = None) -> float:
+    env = gym.make(env_id, scenario=scenario, ctrl_dt_s=1.0, overrides=overrides)
     acts = _actions(n_steps, 1)
     env.reset(seed=0)
     for a in acts[:20]:  # compile and warm up
@@ -62,10 +65,11 @@ def bench_single(env_id: str, n_steps: int, repeats: int, scenario: str) -> floa
     return n_steps / best
 
 
-def bench_vector(env_id: str, n_lanes: int, n_steps: int, repeats: int, scenario: str) -> tuple[float, float]:
-    """(vector env steps/s, loop-over-singles env steps/s), counting lane-steps."""
+def bench_vector(env_id: str, n_lanes: int, n_steps: int, repeats: int, scenario: str,
+                 overrides: dict | None = None, loop: bool = True) -> tuple[float, float]:
+    """(vector env steps/s, loop-over-singles env steps/s or NaN without ``loop``), counting lane-steps."""
     acts = _actions(n_steps, n_lanes)
-    venv = gym.make_vec(env_id, num_envs=n_lanes, scenario=scenario, ctrl_dt_s=1.0)
+    venv = gym.make_vec(env_id, num_envs=n_lanes, scenario=scenario, ctrl_dt_s=1.0, overrides=overrides)
     venv.reset(seed=0)
     for a in acts[:5]:
         venv.step(a)
@@ -77,6 +81,8 @@ def bench_vector(env_id: str, n_lanes: int, n_steps: int, repeats: int, scenario
             venv.step(a)
         best_v = min(best_v, time.perf_counter() - t0)
     venv.close()
+    if not loop:
+        return n_lanes * n_steps / best_v, float("nan")
 
     envs = [gym.make(env_id, scenario=scenario, ctrl_dt_s=1.0) for _ in range(n_lanes)]
     for i, e in enumerate(envs):
@@ -162,13 +168,24 @@ def main(argv=None) -> int:
               f"{probe.cfg.sim_dt_s * 1e3:.2f} ms per step)")
         if kind == "lumped":
             targets.append(f"one lumped env >= 2000 steps/s: {'met' if sps >= 2000 else 'MISSED'} ({sps:.0f})")
+        best = (0.0, 0)
         for n in args.lanes:
             v, loop = bench_vector(env_id, n, n_vec, repeats, args.scenario)
+            best = max(best, (v, n))
             print(f"{env_id:30s} {n:4d} lanes: vector {v:8.0f} env-steps/s, loop over singles {loop:8.0f}, "
                   f"ratio {v / loop:5.2f}x")
             if n == 32 and kind == "lumped":
                 targets.append(f"vector env at 32 lanes >= 1.5x the loop: {'met' if v >= 1.5 * loop else 'MISSED'} "
                                f"({v / loop:.2f}x)")
+        if kind == "lumped":  # the thermal multirate default against the every-stage baseline, same run
+            sps0 = bench_single(env_id, n_single, repeats, args.scenario, EVERY_STAGE)
+            v0, _ = bench_vector(env_id, best[1], n_vec, repeats, args.scenario, EVERY_STAGE, loop=False)
+            print(f"{env_id:30s} every-stage thermal baseline: single {sps0:8.0f} steps/s (default {sps / sps0:.2f}x), "
+                  f"{best[1]} lanes {v0:8.0f} env-steps/s (default {best[0] / v0:.2f}x)")
+            targets.append(f"vector env >= 40000 env-steps/s at its best lane count (issue 15): "
+                           f"{'met' if best[0] >= 40000 else 'MISSED'} ({best[0]:.0f} at {best[1]} lanes); "
+                           f"single env not slower than the every-stage baseline: "
+                           f"{'met' if sps >= sps0 else 'MISSED'} ({sps / sps0:.2f}x)")
     if targets:
         print("targets: " + "; ".join(targets))
     return 0

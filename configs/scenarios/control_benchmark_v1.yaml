@@ -51,5 +51,7 @@ mission:
   tension_check: peak              # the limits read every integration step's tension (see 5.)
 integrator:
   step_fraction: 0.125             # converged tension peaks (see 5.)
+  thermal_dt_s: 0.25               # heat fluxes once per 0.25 s (the project default, pinned here): every
+                                   # ceiling verdict revalidated under it (docs/physics.md section 7)
 dispersion:
   density_sigma_ln: 0.10           # the main tier's density scatter (see 4.)
