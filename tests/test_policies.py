@@ -114,3 +114,28 @@ def test_dumbbell_reeling_changes_e_in_the_expected_direction():
     reel_in = simulate("paper_calibrated", SPARE, policy="rate:-5").summary["e_final"]
     pay_out = simulate("paper_calibrated", SPARE, policy="rate:5").summary["e_final"]
     assert reel_in < base < pay_out
+
+
+def test_simulate_asks_a_constant_policy_once_and_records_it_every_step():
+    """A policy marked ``constant`` (passive, rate:, tension:) is asked at t = 0 only; the recorded
+    command column and the clipped count are those of asking it at every control step."""
+    from tether_env import policies
+    from tether_env.simulate import simulate
+
+    class Counting(policies.ConstantRate):
+        calls = 0
+
+        def command(self, measurements):
+            Counting.calls += 1
+            return super().command(measurements)
+
+    class Asked(policies.ConstantRate):
+        constant = False
+
+    over = {"model.kind": "lumped", "run.max_time_s": 60.0}
+    a = simulate("control_benchmark", overrides=over, policy=Counting(100.0))  # clipped to 20 m/s
+    b = simulate("control_benchmark", overrides=over, policy=Asked(100.0))
+    assert Counting.calls == 1
+    assert np.array_equal(a.series["command"], b.series["command"])
+    assert a.summary["commands_clipped"] == b.summary["commands_clipped"] > 1
+    assert a.summary["e_final"] == b.summary["e_final"]

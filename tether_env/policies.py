@@ -60,6 +60,9 @@ class Policy(abc.ABC):
     #: one episode at a time in a process pool (the default, for policies this package does not know;
     #: ``npc``, whose predictor and not the environment is the cost, is one)
     batchable: bool = False
+    #: whether the command never changes (it ignores the measurements and time): ``simulate`` then
+    #: asks once, at t = 0, and holds it, instead of returning to Python at every control step
+    constant: bool = False
 
     def reset(self, scenario) -> None:  # noqa: B027 - optional hook
         """Called once at the start of a run with the scenario."""
@@ -147,6 +150,7 @@ class Passive(StatelessPolicy):
     """The paper's case: the reel holds (rate 0)."""
 
     name = "passive"
+    constant = True
 
     def command(self, measurements: dict) -> float:
         return 0.0
@@ -157,6 +161,7 @@ class Passive(StatelessPolicy):
 
 class ConstantRate(StatelessPolicy):
     name = "rate"
+    constant = True
 
     def __init__(self, speed_m_s: float):
         self.speed_m_s = float(speed_m_s)
@@ -172,6 +177,7 @@ class ConstantRate(StatelessPolicy):
 class ConstantTension(StatelessPolicy):
     mode = "tension"
     name = "tension"
+    constant = True
 
     def __init__(self, tension_N: float):
         self.tension_N = float(tension_N)

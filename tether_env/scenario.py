@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -72,9 +73,16 @@ def load_yaml_file(path: str | Path, what: str = "file", error: type = None):
         raise error(f"{path}: not a text (UTF-8) {what}: byte {exc.start} is {exc.object[exc.start:exc.start + 1]!r}"
                     ) from None
     try:
-        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        return copy.deepcopy(_parse_yaml(text))  # a copy: callers merge into what they get
     except yaml.YAMLError as exc:
         raise error(f"{path}: not valid YAML: {exc}") from None
+
+
+@functools.lru_cache(maxsize=128)
+def _parse_yaml(text: str):
+    """The parsed document of ``text``, cached by its content (PyYAML's pure-Python parser takes
+    ~2 ms per scenario file: a sweep or a loop of ``simulate("name")`` reads the same files again)."""
+    return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
 
 
 def spec(

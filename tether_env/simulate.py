@@ -200,14 +200,24 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
     n_clipped = 0
     what = f"policy {pol.name} command"
 
-    def command(meas: dict) -> float:
-        """The policy's command for ``meas``, clipped (and counted) and held by the model."""
+    last = [0.0, False]  # the last command and whether it was clipped
+
+    def command(meas: dict | None) -> float:
+        """The policy's command for ``meas``, clipped (and counted) and held by the model. ``None``:
+        a constant policy's (:attr:`~tether_env.policies.Policy.constant`) last command again,
+        without building the measurements or calling the policy."""
         nonlocal n_clipped
+        if meas is None and pol.constant:
+            n_clipped += last[1]
+            return last[0]
+        if meas is None:
+            raise ValueError("command(None) is only for a constant policy")
         mode = pol.mode
         lo, hi = limits[mode]
         value, clipped = deployer.clip_command(pol.command(meas), lo, hi, name=what)
         n_clipped += clipped
         model.set_command(mode, value)
+        last[0], last[1] = value, clipped
         return value
 
     bar = None
@@ -217,6 +227,7 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
         bar = tqdm(total=None, unit="sim-s", desc=f"simulate {scn.name} ({scn.model.kind})")
     kern = model.kernels
     compiled = integ.method in FIXED_STEP_METHODS and kern is not None and kern.sample is not None
+    command.constant = pol.constant
     try:
         sample = _sample_compiled if compiled else _sample_python
         series, outcome = sample(scn, model, integ, command, bar, record_states)
@@ -335,12 +346,16 @@ def _sample_compiled(scn: Scenario, model: TetherModel, integ: Integrator, comma
                                scn.run.max_time_s, scn.approach.initial_radius_m, scn.run.settle_time_s,
                                _control_every(scn))
     end, n_rows, k_seen = OUT.RUNNING, 0, 0  # k: the output intervals stepped so far
+    constant = False  # a constant policy is asked at t = 0 only (command(None) repeats it)
     for code, j, k in gen:
         if bar is not None and k > k_seen:
             bar.update((k - k_seen) * dt_out)
         k_seen = k
-        if code == rec.SAMPLE_CONTROL:
+        if code == rec.SAMPLE_CONTROL and constant:
+            rows[j, last] = command(None)
+        elif code == rec.SAMPLE_CONTROL:
             rows[j, last] = command(dict(zip(meas_keys, rows[j].take(meas_cols).tolist(), strict=True)))
+            constant = bool(getattr(command, "constant", False))
         elif code == rec.SAMPLE_FULL:
             row_blocks.append(rows.copy())
             state_blocks.append(states.copy())
