@@ -48,7 +48,8 @@ ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "gelu": "GELU"}
 PPO_KEYS = ("learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range", "ent_coef",
             "vf_coef", "max_grad_norm", "target_kl", "use_sde", "sde_sample_freq", "normalize_advantage")
 OUR_KEYS = ("env_kwargs", "n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "eval_freq",
-            "n_eval_episodes", "eval_seed_base", "checkpoint_freq", "device", "residual_schedule", "residual_scale")
+            "n_eval_episodes", "eval_seed_base", "checkpoint_freq", "device", "residual_schedule", "residual_scale",
+            "lagrangian")
 
 
 def load_config(path: str | Path, env_id: str | None = None) -> tuple[str, dict]:
@@ -73,6 +74,9 @@ def load_config(path: str | Path, env_id: str | None = None) -> tuple[str, dict]
     for key in ("learning_rate", "gamma", "gae_lambda", "clip_range", "ent_coef", "vf_coef", "max_grad_norm"):
         if key in hp:
             hp[key] = float(hp[key])  # PyYAML reads 3e-4 as a string
+    from .lagrangian import parse
+
+    parse(hp.get("lagrangian"), f"{path}: {env_id}: lagrangian")  # a bad setting fails before training
     return env_id, hp
 
 
@@ -183,6 +187,14 @@ def train(config: str | Path, total_timesteps: int | None = None, seed: int = 0,
     torch.set_num_threads(1)
     venv = make_venv(env_id, n_envs, env_kwargs, residual)
     venv.seed(seed * n_envs)  # lane i: seed * n_envs + i (SB3's make_vec_env convention, disjoint per seed)
+    from .lagrangian import parse
+
+    lagrangian = parse(resolved.get("lagrangian"))
+    penalty = None
+    if lagrangian is not None:  # PPO-Lagrangian (agents.lagrangian): below VecNormalize
+        from .lagrangian import CostPenaltyVecEnv
+
+        venv = penalty = CostPenaltyVecEnv(venv, lagrangian)
     norm = dict(resolved.get("normalize", {"norm_obs": True, "norm_reward": True}))
     venv = VecNormalize(venv, gamma=float(resolved.get("gamma", 0.99)), **norm)
     try:
@@ -208,6 +220,13 @@ def train(config: str | Path, total_timesteps: int | None = None, seed: int = 0,
             self.next_eval = eval_freq
             self.next_ckpt = ckpt_freq
 
+        def _on_rollout_end(self) -> None:
+            if penalty is not None:  # the multiplier's dual-ascent step, once per rollout
+                lam, mean_cost = penalty.update()
+                self.logger.record("lagrangian/lambda", lam)
+                if mean_cost is not None:
+                    self.logger.record("lagrangian/episode_cost_s", mean_cost)
+
         def _on_step(self) -> bool:
             t = self.num_timesteps
             if eval_freq and t >= self.next_eval:
@@ -222,6 +241,8 @@ def train(config: str | Path, total_timesteps: int | None = None, seed: int = 0,
         def _evaluate(self):
             res = evaluate_vec(self.model, venv, env_id, env_kwargs, eval_seeds, residual)
             res["timesteps"] = int(self.num_timesteps)
+            if penalty is not None:
+                res["lambda"] = penalty.lam
             history.append(res)
             for k in ("success_rate", "within_limits_rate", "mean_return"):
                 self.logger.record(f"eval/{k}", res[k])

@@ -297,3 +297,55 @@ def test_npc_parameter_file_is_read_and_checked(tmp_path):
         make_policy(f"npc:{bad}")
     with pytest.raises(ValueError, match="no such parameter file"):
         make_policy(f"npc:{tmp_path / 'missing.yaml'}")
+
+
+def test_lagrangian_settings_are_validated(tmp_path):
+    from agents.lagrangian import parse
+    from agents.train import load_config
+
+    assert parse(None) is None
+    assert parse({"lr": 0.1}) == {"cost_limit": 0.0, "lr": 0.1, "lambda_init": 0.0, "lambda_max": 5.0}
+    with pytest.raises(ValueError, match="lagrangian.lr: -1 is outside the allowed range"):
+        parse({"lr": -1})
+    with pytest.raises(ValueError, match="unknown key 'rate'"):
+        parse({"rate": 1})
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text("TetherAerocapture-v1:\n  lagrangian: {lambda_init: 9, lambda_max: 1}\n")
+    with pytest.raises(ValueError, match="lambda_init: 9 is above lambda_max 1"):
+        load_config(cfg)
+
+
+def test_lagrangian_penalty_and_dual_ascent():
+    """The wrapper subtracts lambda x cost from the reward and raises lambda by lr x (mean episode
+    cost - budget) after a rollout (projected onto [0, lambda_max]); under budget it falls."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from agents.lagrangian import CostPenaltyVecEnv
+
+    class Costly(gym.Env):
+        observation_space = gym.spaces.Box(-1.0, 1.0, (1,))
+        action_space = gym.spaces.Box(-1.0, 1.0, (1,))
+
+        def reset(self, seed=None, options=None):
+            self.k = 0
+            return np.zeros(1, dtype=np.float32), {}
+
+        def step(self, action):
+            self.k += 1
+            return np.zeros(1, dtype=np.float32), 1.0, self.k == 3, False, {"cost": 2.0}
+
+    venv = CostPenaltyVecEnv(DummyVecEnv([Costly, Costly]), {"cost_limit": 1.0, "lr": 0.5, "lambda_init": 0.25,
+                                                            "lambda_max": 3.0})
+    venv.reset()
+    for _ in range(3):
+        venv.step_async(np.zeros((2, 1)))
+        _, r, _, _ = venv.step_wait()
+        np.testing.assert_allclose(r, 1.0 - 0.25 * 2.0)
+    lam, mean = venv.update()  # two episodes of cost 6 s each: 0.25 + 0.5 (6 - 1)
+    assert mean == 6.0 and lam == pytest.approx(2.75)
+    assert venv.update() == (2.75, None)  # no episode finished: unchanged
+    venv.finished[:] = [0.0]
+    assert venv.update()[0] == pytest.approx(2.25)  # under budget: lambda falls
+    venv.finished[:] = [100.0]
+    assert venv.update()[0] == 3.0  # projected onto [0, lambda_max]
