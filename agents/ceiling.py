@@ -458,18 +458,18 @@ def revalidate(path: Path, note: str, batch: int = 50) -> dict:
     res: list[dict] = []
     for i in range(0, len(rows), batch):
         res += flyer.fly(X[i:i + batch] / vmax, seeds[i:i + batch])
-    flips = [r["seed"] for r, o in zip(rows, res) if bool(r["feasible"]) != bool(o["feasible"])]
+    flips = [r["seed"] for r, o in zip(rows, res, strict=True) if bool(r["feasible"]) != bool(o["feasible"])]
     if flips:
         raise ValueError(f"{path}: {len(flips)} seeds change verdict under the benchmark as it is now "
                          f"(seeds {flips[:10]}{' ...' if len(flips) > 10 else ''}); search the ceiling again")
-    ratio = np.array([o["max_tension_N"] / r["best"]["max_tension_N"] for r, o in zip(rows, res)])
-    d_temp = max(abs(o["max_temperature_K"] - r["best"]["max_temperature_K"]) for r, o in zip(rows, res))
-    d_e = max(abs(o["eccentricity"] - r["best"]["eccentricity"]) for r, o in zip(rows, res))
+    ratio = np.array([o["max_tension_N"] / r["best"]["max_tension_N"] for r, o in zip(rows, res, strict=True)])
+    d_temp = max(abs(o["max_temperature_K"] - r["best"]["max_temperature_K"]) for r, o in zip(rows, res, strict=True))
+    d_e = max(abs(o["eccentricity"] - r["best"]["eccentricity"]) for r, o in zip(rows, res, strict=True))
     record = {"date": datetime.date.today().isoformat(), "note": note,
               "previous_fingerprint": summary.get("fingerprint"), "seeds": len(rows), "verdicts_changed": 0,
               "peak_tension_ratio_range": [float(ratio.min()), float(ratio.max())],
               "max_temperature_change_K": float(d_temp), "max_eccentricity_change": float(d_e)}
-    for r, o in zip(rows, res):
+    for r, o in zip(rows, res, strict=True):
         for k in r["best"]:
             if k in o:
                 r["best"][k] = o[k]

@@ -17,8 +17,9 @@ The pass is timed by each scheme in the same run: the default thermal multirate 
 velocity Verlet (``integrator.method: verlet``).
 
 Acceptance targets: jitted RHS >= 50x faster than numpy; the 600 s paper_thermal pass >= 12000x real
-time at the default settings (issue 15; the accuracy is asserted by tests/physics/test_integrators.py). Every time is the best of several repeats; CPU (process) time is reported beside wall time
-because the development machine is shared. Run with OPENBLAS_NUM_THREADS=1 to keep numpy's BLAS
+time at the default settings (issue 15; the accuracy is asserted by tests/physics/test_integrators.py).
+Every time is the best of several repeats; CPU (process) time is reported beside wall time because
+the development machine is shared. Run with OPENBLAS_NUM_THREADS=1 to keep numpy's BLAS
 threads from spinning beside the kernel.
 """
 

@@ -307,7 +307,8 @@ class IntegratorConfig:
     """Time integration: fixed-step RK4 kernel, or scipy's DOP853 as the reference."""
 
     method: str = spec("method", choices=("rk4", "verlet", "dop853"),
-                        doc="rk4 and verlet (lumped model only) are the compiled fixed-step kernels; dop853 the adaptive reference")
+                        doc="rk4 and verlet (lumped model only) are the compiled fixed-step kernels; "
+                            "dop853 the adaptive reference")
     dt_s: float | None = spec("dt_s", lo=0.0, lo_open=True, optional=True, default=None,
                               doc="null: derived from the stability limit and step_fraction")
     step_fraction: float = spec("step_fraction", lo=0.0, lo_open=True, hi=1.0, default=0.75,

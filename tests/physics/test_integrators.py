@@ -152,7 +152,7 @@ def test_verlet_keeps_the_axial_wave_that_rk4_damps():
         for k in range(1, n - 1):
             y[3 * k:3 * k + 3] += (0.5 if k % 2 else -0.5) * axis
 
-        def zigzag(u):
+        def zigzag(u, model=model):
             return np.abs(np.diff(model.segment_tensions(u))).max()
 
         z0 = zigzag(y)

@@ -159,9 +159,9 @@ from tether_env.physics.lumped_kernels import (  # noqa: F401 - the kernels, imp
     step_lanes,
 )
 from tether_env.physics.lumped_layout import (  # noqa: F401 - the layout, importable from here
+    MERGE_FRACTION,
     SCHEME_RK4,
     SCHEME_VERLET,
-    MERGE_FRACTION,
     SPLIT_FRACTION,
     LumpedParams,
     RhsScratch,

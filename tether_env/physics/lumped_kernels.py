@@ -17,7 +17,15 @@ from tether_env.physics import pass_rules as OUT
 from tether_env.physics import recording as rec
 from tether_env.physics import thermal as th
 from tether_env.physics._jit import njit
-from tether_env.physics.lumped_layout import SCHEME_VERLET, RhsScratch, end_masses, last_rest_length, reel_offset, temp_offset, vel_offset
+from tether_env.physics.lumped_layout import (
+    SCHEME_VERLET,
+    RhsScratch,
+    end_masses,
+    last_rest_length,
+    reel_offset,
+    temp_offset,
+    vel_offset,
+)
 from tether_env.physics.model import ModelKernels
 
 # The atmosphere's own kernel, compiled from its own source for numba-IR inlining into rhs_core
@@ -394,7 +402,7 @@ def verlet_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     h2 = 0.5 * dt
     peak = work.peak[0]
     rhs_core(y, p, atm, tp, dp, cmd, a0, tension, fluxes, ws)
-    for step in range(n_steps):
+    for _ in range(n_steps):
         n = int(y[il + 3])
         for i in range(ns):
             y0[i] = y[i]
