@@ -87,7 +87,9 @@ class PPOPolicy(Policy):
     clip to +-10), normalised with the saved VecNormalize statistics; the action (deterministic) is
     held for the ``ctrl_dt_s`` the agent was trained with, so it can fly a finer control step. An agent
     trained with ``residual_schedule`` adds its action to that schedule's mean over the step, as in
-    training (the run directory keeps a copy of the schedule).
+    training (the run directory keeps a copy of the schedule). An agent trained with ``frame_stack``
+    k sees its last k normalised observations (one per decision, oldest first, zeros before the
+    episode's first), as ``VecFrameStack`` gave them in training.
 
     The deterministic action is the actor network evaluated by :func:`mlp_actions` (float64, row by
     row in the same operations whatever the batch): stable-baselines3's ``model.predict`` runs the
@@ -143,6 +145,13 @@ class PPOPolicy(Policy):
         self.residual = load_residual(hp, run)
         self.deterministic = bool(deterministic)
         self._layers = actor_layers(self.model) if self.deterministic else None
+        self.n_stack = int(hp.get("frame_stack", 1))
+        self._obs_dim = len(self._obs_rms.mean)
+        if self.model.observation_space.shape != (self._obs_dim * self.n_stack,):
+            raise ValueError(f"ppo:{path}: the network takes {self.model.observation_space.shape} observations, not "
+                             f"frame_stack {self.n_stack} x {self._obs_dim}")
+        self._stack = np.zeros((self.n_stack, self._obs_dim), dtype=np.float32)
+        self._stack_lanes: np.ndarray | None = None
         self._low = np.asarray(self.model.action_space.low, dtype=np.float32)
         self._high = np.asarray(self.model.action_space.high, dtype=np.float32)
         # deterministic through mlp_actions: a lane's action does not depend on the other lanes
@@ -156,12 +165,23 @@ class PPOPolicy(Policy):
     def reset(self, scenario) -> None:
         self._next = 0.0
         self._cmd = 0.0
+        self._stack[:] = 0.0
 
     def reset_batch(self, scenario, n: int) -> None:
-        """Start ``n`` lanes: each holds its own next decision time and command (as :meth:`reset`)."""
+        """Start ``n`` lanes: each holds its own next decision time, command and observation stack
+        (as :meth:`reset`)."""
         n = lane_count(n)
         self._next_lanes = np.zeros(n)
         self._cmd_lanes = np.zeros(n)
+        self._stack_lanes = np.zeros((n, self.n_stack, self._obs_dim), dtype=np.float32)
+
+    @staticmethod
+    def _push(stack: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        """Shift ``stack`` (..., k, d) one decision back, put ``obs`` (..., d) last; the flattened
+        stacks (..., k d), VecFrameStack's layout."""
+        stack[..., :-1, :] = stack[..., 1:, :]
+        stack[..., -1, :] = obs
+        return stack.reshape(stack.shape[:-2] + (-1,))
 
     def observation(self, m: dict) -> np.ndarray:
         """The environment's own observation of the measurements ``m``
@@ -202,6 +222,8 @@ class PPOPolicy(Policy):
         if m["t_s"] >= self._next - 1e-6:
             self._next += self.ctrl_dt
             o = self.normalise(self.observation(m)[None, :])
+            if self.n_stack > 1:
+                o = self._push(self._stack, o[0])[None, :]
             self._cmd = self._to_command(float(self.actions(o)[0]), m["t_s"])
         return self._cmd
 
@@ -216,6 +238,11 @@ class PPOPolicy(Policy):
         if due.size:
             self._next_lanes[idx[due]] += self.ctrl_dt
             obs = self.normalise(np.stack([self.observation(measurements[j]) for j in due]))
+            if self.n_stack > 1:
+                lanes_due = idx[due]
+                st = self._stack_lanes[lanes_due]
+                obs = self._push(st, obs)
+                self._stack_lanes[lanes_due] = st
             for j, a in zip(due, self.actions(obs), strict=True):
                 self._cmd_lanes[idx[j]] = self._to_command(float(a), measurements[j]["t_s"])
         return self._cmd_lanes[idx].copy()

@@ -49,7 +49,7 @@ PPO_KEYS = ("learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_
             "vf_coef", "max_grad_norm", "target_kl", "use_sde", "sde_sample_freq", "normalize_advantage")
 OUR_KEYS = ("env_kwargs", "n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "eval_freq",
             "n_eval_episodes", "eval_seed_base", "checkpoint_freq", "device", "residual_schedule", "residual_scale",
-            "lagrangian")
+            "lagrangian", "frame_stack")
 
 
 def load_config(path: str | Path, env_id: str | None = None) -> tuple[str, dict]:
@@ -77,7 +77,18 @@ def load_config(path: str | Path, env_id: str | None = None) -> tuple[str, dict]
     from .lagrangian import parse
 
     parse(hp.get("lagrangian"), f"{path}: {env_id}: lagrangian")  # a bad setting fails before training
+    frame_stack(hp, f"{path}: {env_id}")
     return env_id, hp
+
+
+def frame_stack(hp: dict, where: str = "config") -> int:
+    """The config's ``frame_stack`` (default 1: the current observation only): the policy sees its last
+    k (normalised) observations, oldest first, as stable-baselines3's ``VecFrameStack`` stacks them
+    above ``VecNormalize`` (zeros before the episode's first). ValueError outside 1..64."""
+    k = hp.get("frame_stack", 1)
+    if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= 64:
+        raise ValueError(f"{where}: frame_stack: {k!r} is not an integer in [1, 64]")
+    return k
 
 
 def policy_kwargs_from(cfg: dict) -> dict:
@@ -107,9 +118,11 @@ def make_venv(env_id: str, n_envs: int, env_kwargs: dict, residual: dict | None 
     return venv
 
 
-def evaluate_vec(model, obs_rms_env, env_id: str, env_kwargs: dict, seeds, residual: dict | None = None) -> dict:
-    """Fly the deterministic policy once on each seed (one lane per seed, native vector env);
-    returns success (captured) and within-limits (captured with zero cost) rates and the mean return."""
+def evaluate_vec(model, obs_rms_env, env_id: str, env_kwargs: dict, seeds, residual: dict | None = None,
+                 n_stack: int = 1) -> dict:
+    """Fly the deterministic policy once on each seed (one lane per seed, native vector env; the
+    last ``n_stack`` normalised observations stacked, as in training); returns success (captured) and
+    within-limits (captured with zero cost) rates and the mean return."""
     from tether_env.envs.vector import TetherAerocaptureVectorEnv
 
     seeds = list(seeds)
@@ -122,8 +135,15 @@ def evaluate_vec(model, obs_rms_env, env_id: str, env_kwargs: dict, seeds, resid
     ret = np.zeros(n)
     cost = np.zeros(n)
     success = np.zeros(n, dtype=bool)
+    stack = None
     while not done.all():
         o = obs_rms_env.normalize_obs(obs) if obs_rms_env is not None else obs
+        if n_stack > 1:  # VecFrameStack's layout: oldest first, zeros before the first observation
+            if stack is None:
+                stack = np.zeros((n, n_stack, o.shape[1]), dtype=o.dtype)
+            stack[:, :-1] = stack[:, 1:]
+            stack[:, -1] = o
+            o = stack.reshape(n, -1)
         act, _ = model.predict(o, deterministic=True)
         if residual is not None:
             act = residual_to_action(residual["schedule"], residual["scale"], obs[:, 0] * venv.cfg.scales["time"], act,
@@ -196,7 +216,12 @@ def train(config: str | Path, total_timesteps: int | None = None, seed: int = 0,
 
         venv = penalty = CostPenaltyVecEnv(venv, lagrangian)
     norm = dict(resolved.get("normalize", {"norm_obs": True, "norm_reward": True}))
-    venv = VecNormalize(venv, gamma=float(resolved.get("gamma", 0.99)), **norm)
+    venv = norm_env = VecNormalize(venv, gamma=float(resolved.get("gamma", 0.99)), **norm)
+    n_stack = frame_stack(resolved)
+    if n_stack > 1:  # above VecNormalize: the stack holds normalised observations (the zoo's order)
+        from stable_baselines3.common.vec_env import VecFrameStack
+
+        venv = VecFrameStack(norm_env, n_stack)
     try:
         import tensorboard  # noqa: F401
 
@@ -235,11 +260,11 @@ def train(config: str | Path, total_timesteps: int | None = None, seed: int = 0,
             if ckpt_freq and t >= self.next_ckpt:
                 self.next_ckpt += ckpt_freq
                 self.model.save(run / "checkpoints" / f"model_{t}_steps.zip")
-                venv.save(str(run / "checkpoints" / f"vecnormalize_{t}_steps.pkl"))
+                norm_env.save(str(run / "checkpoints" / f"vecnormalize_{t}_steps.pkl"))
             return True
 
         def _evaluate(self):
-            res = evaluate_vec(self.model, venv, env_id, env_kwargs, eval_seeds, residual)
+            res = evaluate_vec(self.model, norm_env, env_id, env_kwargs, eval_seeds, residual, n_stack)
             res["timesteps"] = int(self.num_timesteps)
             if penalty is not None:
                 res["lambda"] = penalty.lam
@@ -251,7 +276,7 @@ def train(config: str | Path, total_timesteps: int | None = None, seed: int = 0,
             if score > self.best:
                 self.best = score
                 self.model.save(run / "best_model.zip")
-                venv.save(str(run / "best_vecnormalize.pkl"))
+                norm_env.save(str(run / "best_vecnormalize.pkl"))
 
     class Progress(BaseCallback):
         """A tqdm bar over timesteps (SB3's own progress bar also needs ``rich``)."""
@@ -275,7 +300,7 @@ def train(config: str | Path, total_timesteps: int | None = None, seed: int = 0,
                 tb_log_name="ppo")
     wall = time.perf_counter() - t0
     model.save(run / "model.zip")
-    venv.save(str(run / "vecnormalize.pkl"))
+    norm_env.save(str(run / "vecnormalize.pkl"))
     if eval_freq:
         cb._evaluate()
     summary = {"env_id": env_id, "seed": seed, "timesteps": int(model.num_timesteps), "wall_time_s": wall,

@@ -349,3 +349,89 @@ def test_lagrangian_penalty_and_dual_ascent():
     assert venv.update()[0] == pytest.approx(2.25)  # under budget: lambda falls
     venv.finished[:] = [100.0]
     assert venv.update()[0] == 3.0  # projected onto [0, lambda_max]
+
+
+def test_frame_stack_layout_is_vecframestacks():
+    """PPOPolicy's stack (agents.policies.PPOPolicy._push) is stable-baselines3's VecFrameStack on a
+    1-D observation: oldest first, zeros before the episode's first observation, cleared at a reset."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack
+
+    from agents.policies import PPOPolicy
+
+    class Counter(gym.Env):
+        observation_space = gym.spaces.Box(-100.0, 100.0, (2,))
+        action_space = gym.spaces.Box(-1.0, 1.0, (1,))
+
+        def reset(self, seed=None, options=None):
+            self.k = 0
+            return np.array([0.0, -0.0], dtype=np.float32), {}
+
+        def step(self, action):
+            self.k += 1
+            return np.array([self.k, -self.k], dtype=np.float32), 0.0, self.k == 4, False, {}
+
+    venv = VecFrameStack(DummyVecEnv([Counter]), 3)
+    got = [venv.reset()[0]]
+    for _ in range(5):
+        got.append(venv.step(np.zeros((1, 1)))[0][0])
+    stack = np.zeros((3, 2), dtype=np.float32)
+    raw = [(0, 0), (1, -1), (2, -2), (3, -3), None, (1, -1)]  # the episode ends at k = 4: reset obs (0, 0)
+    for k, (o, want) in enumerate(zip(raw, got, strict=True)):
+        if o is None:  # done: VecFrameStack clears the stack and puts the reset observation last
+            stack[:] = 0.0
+            o = (0, 0)
+        np.testing.assert_array_equal(PPOPolicy._push(stack, np.array(o, dtype=np.float32)), want, err_msg=str(k))
+
+
+@pytest.mark.slow
+def test_frame_stacked_agent_trains_and_flies_alone_and_batched(tmp_path):
+    """A frame-stacked agent (frame_stack 3) trains, loads, and flies a lane of a batch exactly as
+    alone (each lane keeps its own stack)."""
+    cfg = tmp_path / "stack.yaml"
+    cfg.write_text("""
+TetherAerocaptureDumbbell-v0:
+  env_kwargs: {scenario: control_benchmark, action_mode: rate, ctrl_dt_s: 20.0, dispersions: nominal}
+  n_envs: 4
+  n_timesteps: 128
+  policy_kwargs: {net_arch: [8], activation_fn: tanh, log_std_init: 0.0}
+  n_steps: 32
+  batch_size: 64
+  n_epochs: 1
+  eval_freq: 128
+  n_eval_episodes: 2
+  frame_stack: 3
+""")
+    from agents.train import train
+
+    run = train(cfg, seed=2, out=tmp_path, progress=False, run_name="run")
+    pol = make_policy(f"ppo:{run}")
+    assert pol.n_stack == 3 and pol.model.observation_space.shape == (3 * pol._obs_dim,)
+    env = TetherAerocaptureEnv(model="dumbbell", ctrl_dt_s=20.0, dispersions="nominal")
+    alone = []
+    for seed in (11, 12):
+        obs, _ = env.reset(seed=seed)
+        pol.reset(env.unwrapped.cfg.scenario)
+        cmds = []
+        for _ in range(8):
+            m = env.unwrapped.measurements()
+            c = pol.command(m)
+            cmds.append(c)
+            env.step(env.unwrapped.command_to_action(c))
+        alone.append(cmds)
+    pol.reset_batch(None, 2)
+    envs = [TetherAerocaptureEnv(model="dumbbell", ctrl_dt_s=20.0, dispersions="nominal") for _ in range(2)]
+    for e, seed in zip(envs, (11, 12), strict=True):
+        e.reset(seed=seed)
+    for k in range(8):
+        ms = [e.unwrapped.measurements() for e in envs]
+        cs = pol.command_batch(ms)
+        for j, e in enumerate(envs):
+            assert cs[j] == alone[j][k]
+            e.step(e.unwrapped.command_to_action(cs[j]))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("TetherAerocapture-v1:\n  frame_stack: 0\n")
+    from agents.train import load_config
+
+    with pytest.raises(ValueError, match=r"frame_stack: 0 is not an integer in \[1, 64\]"):
+        load_config(bad)
