@@ -417,6 +417,10 @@ def export(out: Path, path: Path, seeds: list[int]) -> Path:
     summary = json.loads((out / "summary.json").read_text())
     if "fingerprint" not in summary:  # a run folder from before fingerprints: the benchmark as it is now
         summary["fingerprint"] = benchmark_fingerprint(summary["scenario"], summary["dispersions"], summary["model"])
+    if "benchmark" not in summary:  # what the fingerprint hashes, for a later --revalidate to compare
+        from .common import benchmark_snapshot
+
+        summary["benchmark"] = benchmark_snapshot(summary["scenario"], summary["dispersions"], summary["model"])
     data = {"summary": summary,
             "rows": [{**{k: r.get(k) for k in keep}, "best": {k: r["best"][k] for k in best_keys}} for r in rows]}
     path = Path(path)
@@ -429,32 +433,61 @@ def revalidate(path: Path, note: str, batch: int = 50) -> dict:
     """Re-fly every seed's recorded schedule of a per-seed result file (an :func:`export` file)
     under the benchmark as it is now, and re-stamp the file if the result still holds.
 
-    For a change of the benchmark's numerics that should not move results (a new scenario key, a
-    different integration scheme), a new search is not needed if each seed's recorded optimum keeps
-    its verdict: a feasible seed's schedule is still within limits (so the seed stays feasible) and an
-    infeasible seed's least-violating schedule still fails. Then the file gets the current
-    fingerprint, each row's ``best`` the re-flown numbers, and ``summary["revalidations"]`` a
-    record (``note``, the previous fingerprint, the largest changes). If any verdict flips the file
-    is left as it was and ValueError names the seeds: the ceiling must be searched again (an
-    infeasible seed that now passes could only raise it, a feasible one that fails lowers it)."""
+    For a change of the benchmark's numerics that should not move results (a new ``integrator``
+    key, a different integration scheme), a new search is not needed if each seed's recorded
+    optimum keeps its verdict. Refused (ValueError, the file left as it was) when:
+
+    * the file keeps a benchmark snapshot (:func:`agents.common.benchmark_snapshot`) and a key
+      outside ``integrator.*`` changed (the limits, the dispersion table, the model: the ceiling
+      must be searched again; a file from before snapshots is checked on the draws only);
+    * a seed's dispersion draw is not the recorded one;
+    * a seed's verdict flips (a feasible seed's schedule now fails, or an infeasible seed's
+      least-violating schedule now passes).
+
+    What it cannot show: that an infeasible seed has stayed infeasible under any schedule (only its
+    recorded least-violating one is re-flown; the record gives how close the closest came). Then the
+    file gets the current fingerprint and snapshot, each row's ``best`` the re-flown numbers, each
+    feasible row's ``fine_step`` re-flown at the file's ``verify_step_fraction`` (and the summary's
+    ``fine_step_check``), and ``summary["revalidations"]`` a record of all this with ``note``."""
     import datetime
+
+    from .common import benchmark_snapshot, snapshot_changes
 
     path = Path(path)
     data = json.loads(path.read_text())
     summary, rows = data["summary"], data["rows"]
+    scenario, dispersions, model = summary["scenario"], summary["dispersions"], summary["model"]
     knots = np.asarray(summary.get("knot_times_s", KNOT_TIMES), dtype=float)
     if not np.array_equal(knots, KNOT_TIMES):
         raise ValueError(f"{path}: knot times {knots.tolist()} are not this tool's {KNOT_TIMES.tolist()}")
-    flyer = BatchFlyer(summary["scenario"], summary["dispersions"], summary["model"])
+    snap = benchmark_snapshot(scenario, dispersions, model)
+    changed = snapshot_changes(summary["benchmark"], snap) if "benchmark" in summary else None
+    if changed:
+        bad = [k for k in changed if not k.startswith("scenario.integrator.")]
+        if bad:
+            raise ValueError(f"{path}: the benchmark changed beyond its numerics ({', '.join(bad[:6])}"
+                             f"{' ...' if len(bad) > 6 else ''}); search the ceiling again")
+    flyer = BatchFlyer(scenario, dispersions, model)
     vmax = flyer.cfg.command_range[1]  # the knots are m/s; the flyer takes fractions of the top speed
     X, seeds = [], []
     for r in rows:
         k = np.asarray(r["schedule_knots_m_s"], dtype=float)
-        if not np.allclose(k[:, 0], KNOT_TIMES):
+        if k.ndim != 2 or k.shape[0] != KNOT_TIMES.size or not np.allclose(k[:, 0], KNOT_TIMES):
             raise ValueError(f"{path}: seed {r['seed']}'s schedule is not on the knot times")
         X.append(k[:, 1])
         seeds.append(int(r["seed"]))
     X = np.asarray(X)
+    probe = flyer._env(1)
+    moved = []
+    for r in rows:  # the draws: the same seed must give the recorded dispersion
+        _, info = probe.reset(seed=[int(r["seed"])])
+        now = {k: (float(v[0]) if isinstance(v[0], (int, float, np.integer, np.floating)) else str(v[0]))
+               for k, v in info["dispersion"].items() if not k.startswith("_")}
+        if r.get("dispersion") is not None and now != r["dispersion"]:
+            moved.append(r["seed"])
+    if moved:
+        raise ValueError(f"{path}: {len(moved)} seeds draw other dispersions than recorded (seeds {moved[:10]}); "
+                         f"search the ceiling again")
     res: list[dict] = []
     for i in range(0, len(rows), batch):
         res += flyer.fly(X[i:i + batch] / vmax, seeds[i:i + batch])
@@ -462,20 +495,45 @@ def revalidate(path: Path, note: str, batch: int = 50) -> dict:
     if flips:
         raise ValueError(f"{path}: {len(flips)} seeds change verdict under the benchmark as it is now "
                          f"(seeds {flips[:10]}{' ...' if len(flips) > 10 else ''}); search the ceiling again")
+    fine_frac = summary.get("verify_step_fraction")
+    fine: dict[int, dict] = {}
+    if fine_frac:
+        fine_flyer = BatchFlyer(scenario, dispersions, model, overrides={"integrator.step_fraction": fine_frac})
+        idx = [i for i, r in enumerate(rows) if r["feasible"]]
+        for i in range(0, len(idx), batch):
+            part = idx[i:i + batch]
+            for j, o in zip(part, fine_flyer.fly(X[part] / vmax, [seeds[j] for j in part]), strict=True):
+                fine[j] = {"step_fraction": fine_frac, "feasible": o["feasible"], "max_tension_N": o["max_tension_N"],
+                           "tension_ratio": res[j]["max_tension_N"] / o["max_tension_N"]}
     ratio = np.array([o["max_tension_N"] / r["best"]["max_tension_N"] for r, o in zip(rows, res, strict=True)])
     d_temp = max(abs(o["max_temperature_K"] - r["best"]["max_temperature_K"]) for r, o in zip(rows, res, strict=True))
     d_e = max(abs(o["eccentricity"] - r["best"]["eccentricity"]) for r, o in zip(rows, res, strict=True))
+    infeasible = [o for r, o in zip(rows, res, strict=True) if not r["feasible"]]
     record = {"date": datetime.date.today().isoformat(), "note": note,
-              "previous_fingerprint": summary.get("fingerprint"), "seeds": len(rows), "verdicts_changed": 0,
+              "previous_fingerprint": summary.get("fingerprint"),
+              "changed_keys": changed if changed is not None else "unknown: the file kept no benchmark snapshot",
+              "seeds": len(rows), "draws_checked": len(rows), "verdicts_changed": 0,
               "peak_tension_ratio_range": [float(ratio.min()), float(ratio.max())],
-              "max_temperature_change_K": float(d_temp), "max_eccentricity_change": float(d_e)}
+              "max_temperature_change_K": float(d_temp), "max_eccentricity_change": float(d_e),
+              "infeasible_smallest_violation": (float(min(o["violation"] for o in infeasible)) if infeasible else None)}
     for r, o in zip(rows, res, strict=True):
         for k in r["best"]:
             if k in o:
                 r["best"][k] = o[k]
-    summary["fingerprint"] = benchmark_fingerprint(summary["scenario"], summary["dispersions"], summary["model"])
+    if fine:
+        for j, f in fine.items():
+            rows[j]["fine_step"] = f
+        ratios = np.array([f["tension_ratio"] for f in fine.values()])
+        summary["fine_step_check"] = {"n": len(fine), "still_feasible": int(sum(f["feasible"] for f in fine.values())),
+                                      "tension_ratio_median": float(np.median(ratios)),
+                                      "tension_ratio_min": float(np.min(ratios))}
+        record["fine_step_check"] = summary["fine_step_check"]
+    summary["fingerprint"] = benchmark_fingerprint(scenario, dispersions, model)
+    summary["benchmark"] = snap
     summary.setdefault("revalidations", []).append(record)
-    path.write_text(json.dumps(data, indent=0, separators=(",", ":")) + "\n")
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=0, separators=(",", ":")) + "\n")
+    tmp.replace(path)  # atomic: a crash leaves the old file
     return record
 
 
@@ -542,7 +600,7 @@ def main(argv=None) -> int:
     if args.revalidate is not None:
         try:
             rec = revalidate(Path(args.revalidate), args.note)
-        except (OSError, KeyError, TypeError) as exc:
+        except (OSError, KeyError, TypeError, json.JSONDecodeError) as exc:
             ap.error(f"--revalidate {args.revalidate}: not a per-seed result file of agents.ceiling ({exc})")
         except ValueError as exc:
             print(f"not revalidated: {exc}", file=sys.stderr)

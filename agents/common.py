@@ -31,12 +31,11 @@ def command_range(scenario, mode: str) -> tuple[float, float]:
     return dep.command_range(scenario.deployer, scenario.tether, mode)
 
 
-def benchmark_fingerprint(scenario: str, dispersions: str, model: str) -> str:
-    """A hash of what a ceiling result is valid for: the benchmark scenario as loaded (every key,
-    file units; the tension check and the dispersion widths included), the dispersion set's table and
-    the model. ``agents.evaluate`` refuses a ceiling file whose fingerprint differs from the
-    benchmark it evaluates (a stale ceiling would compare policies with feasibility on other draws)."""
-    import hashlib
+def benchmark_snapshot(scenario: str, dispersions: str, model: str) -> dict:
+    """What a ceiling result is valid for, as JSON: the benchmark scenario as loaded (every key,
+    file units; the tension check and the dispersion widths included), the dispersion set's table
+    and the model (:func:`benchmark_fingerprint` hashes it; ``agents.ceiling`` stores it, so that a
+    later ``--revalidate`` can tell which keys changed)."""
     import json
 
     from tether_env.dispersions import DISPERSIONS
@@ -44,6 +43,26 @@ def benchmark_fingerprint(scenario: str, dispersions: str, model: str) -> str:
 
     raw = to_dict(load_scenario(scenario))
     raw.pop("name", None)
-    text = json.dumps({"scenario": raw, "dispersions": [dispersions, DISPERSIONS[dispersions]], "model": model},
-                      sort_keys=True, default=str)
+    snap = {"scenario": raw, "dispersions": [dispersions, DISPERSIONS[dispersions]], "model": model}
+    return json.loads(json.dumps(snap, sort_keys=True, default=str))
+
+
+def benchmark_fingerprint(scenario: str, dispersions: str, model: str) -> str:
+    """A hash of :func:`benchmark_snapshot`. ``agents.evaluate`` refuses a ceiling file whose
+    fingerprint differs from the benchmark it evaluates (a stale ceiling would compare policies with
+    feasibility on other draws)."""
+    import hashlib
+    import json
+
+    text = json.dumps(benchmark_snapshot(scenario, dispersions, model), sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def snapshot_changes(old: dict, new: dict, prefix: str = "") -> list[str]:
+    """The dotted paths where two :func:`benchmark_snapshot` values differ."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        out = []
+        for k in sorted(set(old) | set(new)):
+            out += snapshot_changes(old.get(k), new.get(k), f"{prefix}{k}.")
+        return out
+    return [] if old == new else [prefix.rstrip(".")]

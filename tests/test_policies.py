@@ -124,13 +124,15 @@ def test_simulate_asks_a_constant_policy_once_and_records_it_every_step():
 
     class Counting(policies.ConstantRate):
         calls = 0
+        constant = True  # said explicitly: a subclass with its own command() is not constant by default
 
         def command(self, measurements):
             Counting.calls += 1
             return super().command(measurements)
 
     class Asked(policies.ConstantRate):
-        constant = False
+        def command(self, measurements):  # its own command(): asked every control step
+            return super().command(measurements)
 
     over = {"model.kind": "lumped", "run.max_time_s": 60.0}
     a = simulate("control_benchmark", overrides=over, policy=Counting(100.0))  # clipped to 20 m/s
@@ -139,3 +141,4 @@ def test_simulate_asks_a_constant_policy_once_and_records_it_every_step():
     assert np.array_equal(a.series["command"], b.series["command"])
     assert a.summary["commands_clipped"] == b.summary["commands_clipped"] > 1
     assert a.summary["e_final"] == b.summary["e_final"]
+    assert not Asked.constant and policies.ConstantRate.constant and policies.Passive.constant

@@ -64,6 +64,13 @@ class Policy(abc.ABC):
     #: asks once, at t = 0, and holds it, instead of returning to Python at every control step
     constant: bool = False
 
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # a subclass with its own command() is not constant unless it says so itself (a ramp built
+        # on ConstantRate must not be held at its t = 0 command)
+        if "command" in cls.__dict__ and "constant" not in cls.__dict__:
+            cls.constant = False
+
     def reset(self, scenario) -> None:  # noqa: B027 - optional hook
         """Called once at the start of a run with the scenario."""
 

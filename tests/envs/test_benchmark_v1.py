@@ -217,12 +217,14 @@ def test_a_stale_ceiling_file_is_refused(tmp_path):
 
 def test_revalidate_restamps_only_when_no_verdict_changes(tmp_path):
     """agents.ceiling --revalidate: a file whose recorded schedules keep their verdicts under the
-    benchmark as it is gets the current fingerprint and a record; one where a verdict would change
-    (here: a feasible seed recorded as infeasible) is left as it was, with the seed named."""
+    benchmark as it is gets the current fingerprint, snapshot, fine-step re-check and a record; one
+    where a verdict would change (a feasible seed recorded as infeasible), a draw differs, or a key
+    outside integrator.* changed is left as it was, with the reason named."""
+    import copy
     import json
 
     from agents.ceiling import revalidate
-    from agents.common import benchmark_fingerprint
+    from agents.common import benchmark_fingerprint, benchmark_snapshot
     from agents.evaluate import ceiling_file
 
     data = json.loads(ceiling_file("control_benchmark_v1", "nominal", "lumped").read_text())
@@ -230,19 +232,34 @@ def test_revalidate_restamps_only_when_no_verdict_changes(tmp_path):
     infeasible = [r for r in data["rows"] if not r["feasible"]][:1]
     data["rows"] = feasible + infeasible
     data["summary"]["fingerprint"] = "stale"
+    snap = benchmark_snapshot("control_benchmark_v1", "nominal", "lumped")
+    data["summary"]["benchmark"] = copy.deepcopy(snap)
+    data["summary"]["benchmark"]["scenario"]["integrator"]["thermal_dt_s"] = None  # a numerics change: allowed
     good = tmp_path / "good.json"
     good.write_text(json.dumps(data))
     rec = revalidate(good, "test")
     out = json.loads(good.read_text())
     assert out["summary"]["fingerprint"] == benchmark_fingerprint("control_benchmark_v1", "nominal", "lumped")
+    assert out["summary"]["benchmark"] == snap
     assert out["summary"]["revalidations"][-1]["previous_fingerprint"] == "stale"
-    assert rec["verdicts_changed"] == 0 and rec["seeds"] == 3
+    assert rec["changed_keys"] == ["scenario.integrator.thermal_dt_s"]
+    assert rec["verdicts_changed"] == 0 and rec["seeds"] == 3 and rec["infeasible_smallest_violation"] > 0.0
+    assert rec["fine_step_check"]["n"] == 2 and out["rows"][0]["fine_step"]["step_fraction"] == 0.03125
     lo, hi = rec["peak_tension_ratio_range"]
     assert 0.999 < lo <= hi < 1.001
-    data["rows"][0]["feasible"] = False
-    bad = tmp_path / "bad.json"
-    bad.write_text(json.dumps(data))
-    before = bad.read_text()
-    with pytest.raises(ValueError, match=str(data["rows"][0]["seed"])):
-        revalidate(bad, "test")
-    assert bad.read_text() == before
+
+    def refused(mutate, match):
+        bad_data = copy.deepcopy(data)
+        mutate(bad_data)
+        bad = tmp_path / "bad.json"
+        bad.write_text(json.dumps(bad_data))
+        before = bad.read_text()
+        with pytest.raises(ValueError, match=match):
+            revalidate(bad, "test")
+        assert bad.read_text() == before
+
+    seed0 = str(data["rows"][0]["seed"])
+    refused(lambda d: d["rows"][0].update(feasible=False), seed0)
+    refused(lambda d: d["rows"][0]["dispersion"].update({"atmosphere.density_scale": 1.0}), "other dispersions")
+    refused(lambda d: d["summary"]["benchmark"]["scenario"]["mission"].update(tension_limit_fraction=0.8),
+            "mission.tension_limit_fraction")

@@ -206,3 +206,43 @@ def test_verlet_is_refused_where_it_does_not_apply():
         DumbbellModel(load_scenario("paper_calibrated", {"integrator.method": "verlet"}))
     with pytest.raises(ValueError, match="tether.damping_ratio"):
         lm.LumpedModel(load_scenario("paper_calibrated", {**VERLET, "tether.damping_ratio": 0.1}))
+
+
+def test_multirate_keeps_the_last_finite_state_on_a_blow_up():
+    """A thermal correction that goes non-finite (here a state with absurd temperatures) fails the
+    call and leaves the state at the last finite one, as the every-stage scheme does."""
+    for over in ({}, EVERY_STAGE):
+        model = lm.LumpedModel(load_scenario("paper_thermal", {"model.n_masses": 10,
+                                                               "thermal.expansion_coefficient_per_K": 0.0, **over}))
+        y = model.initial_state()
+        it = model._ix["T"]
+        y[it:it + model.n - 1] = 1e23
+        before = y.copy()
+        assert not model.advance(y, 0.0, model.default_dt(), 1)
+        assert np.array_equal(y, before)
+
+
+def test_verlet_reel_length_converges_at_second_order():
+    """The deployed length drifts with the reel's own speed, as the beads with theirs (it had used the
+    previous evaluation's predicted speed: 1.3e-3 m off after 19 s of reeling in at 3 m/s). Against
+    fine RK4 the length's error is below 5e-4 m at Verlet's default step and falls about 3x when the
+    step halves (measured 3.0e-4 -> 9.9e-5 m)."""
+    over = {"deployer.total_length_km": 30.0}
+    t_end = 19.0
+    ref = lm.LumpedModel(load_scenario("paper_calibrated", {"model.kind": "lumped", "integrator.step_fraction": 0.05,
+                                                            **over}))
+    ref.set_command("rate", -3.0)
+    i = ref._ix["L_d"]
+    y = ref.initial_state()
+    n = int(math.ceil(t_end / ref.default_dt()))
+    assert ref.advance(y, 0.0, t_end / n, n)
+    errs = []
+    for f in (0.75, 0.375):
+        m = lm.LumpedModel(load_scenario("paper_calibrated", {**VERLET, "integrator.step_fraction": f, **over}))
+        m.set_command("rate", -3.0)
+        u = m.initial_state()
+        k = int(math.ceil(t_end / m.default_dt()))
+        assert m.advance(u, 0.0, t_end / k, k)
+        errs.append(abs(u[i] - y[i]))
+    assert y[i] < ref.initial_state()[i] - 5.0  # it reeled in
+    assert errs[0] < 5e-4 and errs[0] > 2.5 * errs[1], errs

@@ -374,13 +374,14 @@ def remesh(y, p):
 def verlet_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     """Velocity Verlet for ``n_steps`` steps of ``dt`` (s), in place on ``y``, with the same end
     stops, remeshing, peak and status as :func:`advance_kernel` (its ``p.scheme ==
-    SCHEME_VERLET`` branch; the scheme: :mod:`tether_env.physics.lumped`, "Time integration").
+    SCHEME_VERLET`` branch; the scheme: ``docs/physics.md`` section 7, "Velocity Verlet").
 
     One right-hand side per step. With ``a = f(x, v, T, reel)`` from the previous evaluation:
     positions (and the reel's deployed length) drift by ``h v + h^2 a / 2``; every other component
     (velocities, temperatures, reel speed and work) is predicted by Euler, ``v + h a``; ``f`` is
     evaluated once at that point, and the other components are corrected by the trapezoid,
-    ``v + h (a + a') / 2``. The springs and gravity depend on positions only, so for them this is
+    ``v + h (a + a') / 2`` (a predict-evaluate-correct Heun: the evaluation at the predicted point is
+    reused, so velocity-dependent terms are second order, not Heun's exact stages). The springs and gravity depend on positions only, so for them this is
     exactly velocity Verlet (symplectic: the axial waves keep their amplitude; stable for
     ``omega h < 2``); the velocity-dependent forces (drag, the reel's mass transfer) and the
     temperatures are Heun's second-order scheme. The evaluation is reused as the next step's
@@ -413,7 +414,7 @@ def verlet_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
             yp[i] = y0[i]
         for i in range(iv, ns):
             yp[i] = y0[i] + dt * a0[i]
-        yp[il] = y0[il] + dt * (a0[il] + h2 * a0[il + 1])
+        yp[il] = y0[il] + dt * (y0[il + 1] + h2 * a0[il + 1])  # L drifts with the reel speed, as x with v
         rhs_core(yp, p, atm, tp, dp, cmd, a1, tension, fluxes, ws)
         # the tension at the new positions: the window (t_k, t_k+1] (see advance_kernel)
         for j in range(n - 1):
@@ -509,9 +510,19 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
         elif since == 0:
             rhs_core(y0, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
             nseg = int(y0[il + 3]) - 1
-            if pending:  # the deferred correction of the macro step that ended here
+            if pending:  # the deferred correction of the macro step that ended here (the first
+                # stage's mechanics and tension sample saw T before it: an O(H^2) thermal strain)
+                total = 0.0
                 for j in range(nseg):
-                    y0[it + j] += 0.5 * h_macro * (k[it + j] - held[j])
+                    v = y0[it + j] + 0.5 * h_macro * (k[it + j] - held[j])
+                    total += v
+                    y0[it + j] = v
+                if not math.isfinite(total):  # y is still the finite state before the correction
+                    for i in range(ns):
+                        y0[i] = y[i]
+                    work.peak[0] = peak
+                    return 1
+                for j in range(nseg):
                     y[it + j] = y0[it + j]
             for j in range(nseg):
                 held[j] = k[it + j]
@@ -565,8 +576,16 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
             if step == n_steps - 1 or _remesh_due(y, p):
                 # close the macro step now, with an evaluation at the end state
                 rhs_core(y, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
+                total = 0.0
                 for j in range(int(y[il + 3]) - 1):
-                    y[it + j] += 0.5 * h_macro * (k[it + j] - held[j])
+                    v = y[it + j] + 0.5 * h_macro * (k[it + j] - held[j])
+                    y[it + j] = v
+                    total += v
+                if not math.isfinite(total):  # as above: back to the step's finite start
+                    for i in range(ns):
+                        y[i] = y0[i]
+                    work.peak[0] = peak
+                    return 1
                 pending = False
                 since = 0
             elif since == k_th:

@@ -24,7 +24,8 @@ _ENV_KINDS: list[str] = ["lumped", "dumbbell", "rigid"]
 #: scenario keys (file units) that a model does not use, with the one value it accepts (the
 #: default): the scenario loader rejects any other value, naming the key, so a setting never
 #: silently does nothing
-_DUMBBELL_IGNORES = {"tether.damping_ratio": 0.0, "tether.out_of_plane_deg": 0.0, "model.end_body_tether_drag": False}
+_DUMBBELL_IGNORES = {"tether.damping_ratio": 0.0, "tether.out_of_plane_deg": 0.0, "model.end_body_tether_drag": False,
+                     "integrator.thermal_dt_s": 0.25}  # the lumped RK4's thermal multirate step
 _IGNORES: dict[str, dict] = {"rigid": _DUMBBELL_IGNORES, "dumbbell": _DUMBBELL_IGNORES, "lumped": {}}
 
 
