@@ -381,12 +381,13 @@ def verlet_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     (velocities, temperatures, reel speed and work) is predicted by Euler, ``v + h a``; ``f`` is
     evaluated once at that point, and the other components are corrected by the trapezoid,
     ``v + h (a + a') / 2`` (a predict-evaluate-correct Heun: the evaluation at the predicted point is
-    reused, so velocity-dependent terms are second order, not Heun's exact stages). The springs and gravity depend on positions only, so for them this is
-    exactly velocity Verlet (symplectic: the axial waves keep their amplitude; stable for
-    ``omega h < 2``); the velocity-dependent forces (drag, the reel's mass transfer) and the
-    temperatures are Heun's second-order scheme. The evaluation is reused as the next step's
-    ``a`` (first same as last), and redone where the end stops or the remeshing changed the state
-    and at the start of every call (so a call depends on ``y`` alone).
+    reused, so velocity-dependent terms are second order, not Heun's exact stages). The springs and
+    gravity depend on positions only, so for them this is exactly velocity Verlet (symplectic: the
+    axial waves keep their amplitude; stable for ``omega h < 2``); the velocity-dependent forces
+    (drag, the reel's mass transfer) and the temperatures are Heun's second-order scheme. The
+    evaluation is reused as the next step's ``a`` (first same as last), and redone where the end
+    stops or the remeshing changed the state and at the start of every call (so a call depends on
+    ``y`` alone).
     """
     ns = y.shape[0]
     nm = p.n_max
