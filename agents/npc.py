@@ -45,7 +45,19 @@ import math
 import numpy as np
 
 from tether_env.envs.open_loop import CONTROL_BENCHMARK_SCHEDULE
-from tether_env.physics.dumbbell import I_L, I_LDEP, I_R, I_RD, I_T, I_THD, I_VREEL, DumbbellModel, body_positions, spring_tension
+from tether_env.physics.dumbbell import (
+    I_L,
+    I_LDEP,
+    I_R,
+    I_RD,
+    I_T,
+    I_THD,
+    I_VREEL,
+    DumbbellModel,
+    body_positions,
+    fly_rate_schedule,
+    spring_tension,
+)
 from tether_env.physics.orbit import orbit_elements
 from tether_env.physics.registry import ignored_keys
 from tether_env.policies import Policy, Schedule
@@ -87,7 +99,8 @@ class NPC(Policy):
                 base_schedule = Schedule("time_s", "rate_m_s", CONTROL_BENCHMARK_SCHEDULE)
         if base_schedule.kind != "rate_m_s" or base_schedule.versus != "time_s":
             raise ValueError("NPC: the base schedule must be rate_m_s versus time_s")
-        self.base_t, self.base_v = base_schedule.x, base_schedule.values
+        self.base_t = np.ascontiguousarray(base_schedule.x, dtype=float)
+        self.base_v = np.ascontiguousarray(base_schedule.values, dtype=float)
         self.bias_range = float(bias_range_m_s)
         self.decision_dt = float(decision_dt_s)
         self.e_target = float(e_target)
@@ -209,8 +222,26 @@ class NPC(Policy):
 
     # --- predictor / corrector -----------------------------------------------------------------
     def predict(self, y0: np.ndarray, t0: float, u: float) -> tuple[float, float]:
-        """(exit eccentricity, peak tension N) of the dumbbell from ``y0`` at ``t0`` with rate ``u``."""
+        """(exit eccentricity, peak tension N) of the dumbbell from ``y0`` at ``t0`` with rate ``u``:
+        the pass flown by the compiled :func:`~tether_env.physics.dumbbell.fly_rate_schedule` (the
+        same operations as :meth:`predict_python`, which it replaced: ~5x faster)."""
         self.n_predictions += 1
+        model = self.pred
+        self._set_scale(model, self.scale)
+        y = y0.copy()
+        chunk = 2.0
+        n = max(1, round(chunk / self.pred_dt))
+        status, t_peak = fly_rate_schedule(y, float(t0), float(self.horizon), chunk, n, self.base_t, self.base_v,
+                                           float(u), float(self.lo), float(self.hi), float(self.exit_alt),
+                                           float(self.r_planet), model.p, model.atm, model.tp, model.dp,
+                                           model._work)
+        if status != 0:
+            return math.inf, math.inf
+        r, v = model.cm_state(y)
+        return orbit_elements(self.mu, r, v)["eccentricity"], t_peak * self.k_tension
+
+    def predict_python(self, y0: np.ndarray, t0: float, u: float) -> tuple[float, float]:
+        """:meth:`predict` as a Python loop over the chunks (the reference its kernel is tested against)."""
         model = self.pred
         p = model.p
         self._set_scale(model, self.scale)

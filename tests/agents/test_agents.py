@@ -435,3 +435,23 @@ TetherAerocaptureDumbbell-v0:
 
     with pytest.raises(ValueError, match=r"frame_stack: 0 is not an integer in \[1, 64\]"):
         load_config(bad)
+
+
+def test_npc_compiled_predictor_equals_the_python_loop():
+    """npc's prediction (the compiled tether_env.physics.dumbbell.fly_rate_schedule) is bit for bit
+    the Python loop over the chunks it replaced, over a whole episode's predictions."""
+    pol = make_policy("npc:configs/policies/npc_v1.yaml")
+    env = TetherAerocaptureEnv(scenario="control_benchmark_v1", dispersions="nominal")
+    compiled = pol.predict
+    seen = []
+
+    def both(y0, t0, u):
+        a, b = compiled(y0, t0, u), pol.predict_python(y0, t0, u)
+        seen.append((a, b))
+        return a
+
+    pol.predict = both
+    run_episode(env, pol, seed=int(EVAL_SEEDS[2]))
+    assert len(seen) > 50
+    for a, b in seen:
+        assert a == b or (math.isinf(a[0]) and math.isinf(b[0]))

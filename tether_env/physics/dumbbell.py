@@ -386,6 +386,40 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
 
 
 @njit(cache=True)
+def fly_rate_schedule(y, t0, horizon, chunk, n_sub, sched_t, sched_v, bias, lo, hi, exit_alt_m, r_planet_m,
+                      p, atm, tp, dp, work):
+    """Fly the dumbbell state ``y`` (in place) from ``t0`` (s) under a reel rate schedule: in chunks
+    of ``chunk`` s (``n_sub`` RK4 steps each), the command held over a chunk being the schedule
+    (piecewise linear, knots ``sched_t`` s / ``sched_v`` m/s) at the chunk's middle plus ``bias``,
+    within [``lo``, ``hi``]; until ``t0 + horizon`` or, once the centre of mass is outbound, until the
+    probe is above ``exit_alt_m``. A predictor-corrector's fast prediction of a pass
+    (:mod:`agents.npc`), compiled: the same operations as the Python loop it replaces.
+
+    Returns (status, largest spring tension at the chunks' ends, N): status 0 flown, 1 the state
+    went non-finite, 2 the probe reached the ground."""
+    cmd = np.empty(2)
+    cmd[0] = dep.RATE
+    h = chunk / n_sub
+    t = t0
+    t_peak = 0.0
+    passed = False
+    while t < t0 + horizon:
+        cmd[1] = min(max(np.interp(t + 0.5 * chunk, sched_t, sched_v) + bias, lo), hi)
+        if advance_kernel(y, h, n_sub, p, atm, tp, dp, cmd, work) != 0:
+            return 1, t_peak
+        t += chunk
+        t_peak = max(t_peak, spring_tension(y[I_L], y[I_T], y[I_LDEP], p))
+        pos = body_positions(y, p)
+        h_probe = math.sqrt(pos[0, 0] ** 2 + pos[0, 1] ** 2 + pos[0, 2] ** 2) - r_planet_m
+        if h_probe <= 0.0:
+            return 2, t_peak
+        passed = passed or y[I_RD] > 0.0
+        if passed and h_probe > exit_alt_m:
+            break
+    return 0, t_peak
+
+
+@njit(cache=True)
 def body_positions(y, p):
     """Inertial positions (2, 3) of the probe (row 0) and orbiter (row 1)."""
     out = np.zeros((2, 3))
