@@ -312,7 +312,8 @@ class IntegratorConfig:
     dt_s: float | None = spec("dt_s", lo=0.0, lo_open=True, optional=True, default=None,
                               doc="null: derived from the stability limit and step_fraction")
     step_fraction: float = spec("step_fraction", lo=0.0, lo_open=True, hi=1.0, default=0.75,
-                                doc="default step as a fraction of the RK4 stability limit")
+                                doc="default step as a fraction of the method's stability limit (rk4: 2 sqrt(2)/omega, "
+                                    "verlet: 2/omega)")
     thermal_dt_s: float | None = spec(
         "thermal_dt_s", lo=0.0, lo_open=True, optional=True, default=0.25,
         doc="lumped rk4: the thermal multirate step, s (the heat fluxes evaluated once per this many "

@@ -456,8 +456,10 @@ class LumpedModel(LumpedStability, TetherModel):
         return out
 
     def advance(self, y: np.ndarray, t: float, dt: float, n_steps: int) -> bool:
-        """``n_steps`` RK4 steps of ``dt`` (s) in place on ``y`` (C-contiguous float64), holding the
-        reel command :attr:`cmd`; the reel's end stops and the remeshing after each step.
+        """``n_steps`` steps of ``dt`` (s) in place on ``y`` (C-contiguous float64) by the scenario's
+        scheme (RK4, with the thermal multirate step when set, or velocity Verlet:
+        :func:`advance_kernel`), holding the reel command :attr:`cmd`; the reel's end stops and the
+        remeshing after each step.
 
         Returns False if a step went non-finite; ``y`` is then the last finite state.
         Raises ValueError for a step above the stability limit.

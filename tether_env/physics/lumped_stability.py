@@ -22,7 +22,8 @@ class LumpedStability:
 
     @property
     def dt_stability_s(self) -> float:
-        """RK4 stability limit of the linearized axial chain in its stiffest reachable shape, s.
+        """Stability limit of the linearized axial chain in its stiffest reachable shape, s: RK4's
+        (below), or velocity Verlet's ``2 / omega_max`` with ``integrator.method: verlet``.
 
         Undamped (the default): ``2 sqrt(2) / omega_max`` with ``omega_max^2`` the largest
         eigenvalue of ``M^-1/2 K M^-1/2``, K the free-free tridiagonal stiffness of the springs
