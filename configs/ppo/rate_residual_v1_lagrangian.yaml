@@ -4,7 +4,8 @@
 # working limit), lambda raised by dual ascent while the episodes' mean cost exceeds the budget of 0 s.
 # lr 0.01 per second of mean excess per rollout (an episode's cost is tens of seconds early on);
 # lambda_max 2: a 10 s step over a limit then costs 20, twice the capture bonus (reward_weights
-# capture 10), so no violation is worth a capture at the cap.
+# capture 10), so no violation is worth a capture at the cap. With a budget of 0 s the multiplier can
+# only rise (a hard constraint): it reached the cap within the first 50k steps of every seed.
 TetherAerocapture-v1:
   residual_schedule: configs/policies/open_loop_v1.yaml
   residual_scale: 0.3
