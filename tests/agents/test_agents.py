@@ -182,24 +182,27 @@ def test_config_rejects_unknown_keys(tmp_path):
 
 
 # --- the shipped agent -----------------------------------------------------------------------------
-@pytest.mark.parametrize("name", ["ppo_rate_lumped", "ppo_tension_lumped"])
-def test_shipped_agent_loads_and_evaluates(name):
+@pytest.mark.parametrize("name, scenario", [("ppo_rate_lumped", "control_benchmark"),
+                                            ("ppo_tension_lumped", "control_benchmark"),
+                                            ("ppo_rate_residual_v1_lagrangian", "control_benchmark_v1")])
+def test_shipped_agent_loads_and_evaluates(name, scenario):
     shipped = PRETRAINED / name
     if not (shipped / "config.yaml").exists():
         pytest.skip(f"no shipped agent {name} under agents/pretrained/")
     pol = make_policy(f"ppo:{shipped}")
-    env = TetherAerocaptureEnv(model="lumped", action_mode=pol.mode, ctrl_dt_s=pol.ctrl_dt, dispersions="nominal")
+    env = TetherAerocaptureEnv(scenario=scenario, model="lumped", action_mode=pol.mode, ctrl_dt_s=pol.ctrl_dt,
+                               dispersions="nominal")
     # the observation rebuilt from the measurements is the environment's own
     obs, _ = env.reset(seed=int(EVAL_SEEDS[0]))
     np.testing.assert_allclose(pol.observation(env.unwrapped.measurements()), obs, rtol=1e-6, atol=1e-6)
-    res = evaluate([f"ppo:{shipped}"], episodes=2, workers=1)
+    res = evaluate([f"ppo:{shipped}"], scenario=scenario, episodes=2, workers=1)
     s = res["summaries"][f"ppo:{shipped}"]
     rows = res["rows"][f"ppo:{shipped}"]
     assert s["episodes"] == 2 and s["within_limits_rate"] == sum(r["within_limits"] for r in rows) / 2
     # the evaluation flies the agent exactly as flying it by hand on the same seed does (the
     # evaluation's environment: the scenario's own control step; the agent holds its command for
     # its training control interval)
-    hand_env = TetherAerocaptureEnv(model="lumped", action_mode=pol.mode, dispersions="nominal")
+    hand_env = TetherAerocaptureEnv(scenario=scenario, model="lumped", action_mode=pol.mode, dispersions="nominal")
     hand = run_episode(hand_env, pol, seed=int(EVAL_SEEDS[1]))
     assert rows[1]["seed"] == int(EVAL_SEEDS[1])
     assert (rows[1]["outcome"], rows[1]["eccentricity"], rows[1]["within_limits"]) == (
