@@ -62,9 +62,9 @@ def test_thermal_pass_meets_the_accuracy_bounds_against_dop853(thermal_pass):
 
 def test_multirate_error_shrinks_as_its_step_shrinks(thermal_pass):
     """Heun's scheme over the thermal macro step is second order: the peak temperature's and final
-    eccentricity's departure from the every-stage scheme shrink about 4x per halving of the macro
-    step (1.0 -> 0.5 s: measured 4.1x and 3.6x); the macro step is whole RK4 steps (dt 0.0667 s, so
-    1.0 and 0.5 s are 15 and 7 steps)."""
+    eccentricity's departure from the every-stage scheme shrink with the macro step (whole RK4 steps
+    of 0.0667 s: 1.0 and 0.5 s are 15 and 7 steps, 1.0 and 0.467 s; measured 0.296 -> 0.049 K, 6.1x,
+    and 1.45e-7 -> 4.5e-8, 3.2x, against 4.6x for an exact second order)."""
     ref = thermal_pass["every_stage"]
     errs = []
     for h in (1.0, 0.5):
@@ -137,7 +137,7 @@ def test_verlet_stability_limit_is_two_over_omega():
 
 def test_verlet_keeps_the_axial_wave_that_rk4_damps():
     """No numerical damping: in vacuum without gravity, a tether released with a zig-zag stretch
-    (every other bead moved +-0.5 m along it: the highest axial mode) still rings after 670 s under
+    (every other bead moved +-0.5 m along it: the highest axial mode) still rings after 10,000 steps (470 s) under
     Verlet at 0.75 of its stability limit, while under RK4 at 0.75 of its own limit the mode is
     gone (RK4's amplification there is |R(2.1 i)| = 0.67 per step). Measured by the neighbouring
     segments' tension difference (zero in the smooth profile), largest over the last 10 samples."""
