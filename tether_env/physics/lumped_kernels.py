@@ -309,11 +309,37 @@ def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, tension, fluxes):
 
 
 @njit(inline="always")
-def _remesh_due(y, p):
-    """Whether :func:`remesh` would split or merge ``y`` (its conditions, without the change)."""
-    n = int(y[_reel_offset(p.n_max) + 3])
-    lam = _last_rest_length(y[_reel_offset(p.n_max)], n, p)
-    return (lam > p.split_len and n < p.n_max) or (lam < p.merge_len and n > 2)
+def _remesh_due(n, lam, p):
+    """What :func:`remesh` does to a chain of ``n`` beads whose orbiter-side segment has the rest
+    length ``lam``: +1 split, -1 merge, 0 nothing (the band rule, in one place)."""
+    if lam > p.split_len and n < p.n_max:
+        return 1
+    if lam < p.merge_len and n > 2:
+        return -1
+    return 0
+
+
+@njit(inline="always")
+def _rhs_stage(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, multirate, held):
+    """An RK4 stage's dy/dt: :func:`rhs_held` with the held thermal rates when ``multirate``, else
+    :func:`rhs_core`."""
+    if multirate:
+        rhs_held(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held)
+    else:
+        rhs_core(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws)
+
+
+@njit(inline="always")
+def _correct_temperatures(u, it, nseg, h_macro, g1, held):
+    """The multirate macro step's trapezoid correction of ``u``'s temperatures, in place:
+    ``T += H (g_1 - g_0) / 2`` with ``g_0 = held`` and ``g_1`` the temperatures' rates in ``g1``
+    (state-shaped). Returns whether the corrected temperatures are finite."""
+    total = 0.0
+    for j in range(nseg):
+        v = u[it + j] + 0.5 * h_macro * (g1[it + j] - held[j])
+        u[it + j] = v
+        total += v
+    return math.isfinite(total)
 
 
 @njit(cache=True, error_model="numpy")
@@ -329,7 +355,8 @@ def remesh(y, p):
     il = _reel_offset(nm)
     n = int(y[il + 3])
     lam = _last_rest_length(y[il], n, p)
-    if lam > p.split_len and n < nm:
+    due = _remesh_due(n, lam, p)
+    if due > 0:
         # insert bead n - 1 on the chord at l_s from bead b = n - 2; the orbiter moves to slot n
         kb = n - 2
         ko = n - 1
@@ -344,7 +371,7 @@ def remesh(y, p):
         y[it + n - 1] = y[it + n - 2]  # both halves keep the segment's temperature
         y[il + 3] = n + 1
         return 1
-    if lam < p.merge_len and n > 2:
+    if due < 0:
         # remove bead b = n - 2: rho lam / 2 to bead a = n - 3, rho l_s / 2 to the orbiter, each
         # with bead b's velocity (momentum conserved); the orbiter moves to slot n - 2
         ka = n - 3
@@ -513,13 +540,8 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
             nseg = int(y0[il + 3]) - 1
             if pending:  # the deferred correction of the macro step that ended here (the first
                 # stage's mechanics and tension sample saw T before it: an O(H^2) thermal strain)
-                total = 0.0
-                for j in range(nseg):
-                    v = y0[it + j] + 0.5 * h_macro * (k[it + j] - held[j])
-                    total += v
-                    y0[it + j] = v
-                if not math.isfinite(total):  # y is still the finite state before the correction
-                    for i in range(ns):
+                if not _correct_temperatures(y0, it, nseg, h_macro, k, held):
+                    for i in range(ns):  # y is still the finite state before the correction
                         y0[i] = y[i]
                     work.peak[0] = peak
                     return 1
@@ -541,24 +563,15 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
         for i in range(ns):
             acc[i] = k[i]
             yt[i] = y0[i] + h2 * k[i]
-        if multirate:
-            rhs_held(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, held)
-        else:
-            rhs_core(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
+        _rhs_stage(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, multirate, held)
         for i in range(ns):
             acc[i] += 2.0 * k[i]
             yt[i] = y0[i] + h2 * k[i]
-        if multirate:
-            rhs_held(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, held)
-        else:
-            rhs_core(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
+        _rhs_stage(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, multirate, held)
         for i in range(ns):
             acc[i] += 2.0 * k[i]
             yt[i] = y0[i] + dt * k[i]
-        if multirate:
-            rhs_held(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, held)
-        else:
-            rhs_core(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
+        _rhs_stage(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, multirate, held)
         total = 0.0
         for i in range(ns):
             v = y0[i] + h6 * (acc[i] + k[i])
@@ -574,16 +587,12 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
         if multirate:
             since += 1
             h_macro += dt
-            if step == n_steps - 1 or _remesh_due(y, p):
+            n = int(y[il + 3])
+            if step == n_steps - 1 or _remesh_due(n, _last_rest_length(y[il], n, p), p) != 0:
                 # close the macro step now, with an evaluation at the end state
                 rhs_core(y, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
-                total = 0.0
-                for j in range(int(y[il + 3]) - 1):
-                    v = y[it + j] + 0.5 * h_macro * (k[it + j] - held[j])
-                    y[it + j] = v
-                    total += v
-                if not math.isfinite(total):  # as above: back to the step's finite start
-                    for i in range(ns):
+                if not _correct_temperatures(y, it, n - 1, h_macro, k, held):
+                    for i in range(ns):  # as above: back to the step's finite start
                         y[i] = y0[i]
                     work.peak[0] = peak
                     return 1
