@@ -269,10 +269,15 @@ def _task(args: tuple) -> dict:
     row = optimize_seed(flyer, seed, budget, verify, fine, warm=warm)
     if warm is not None:
         row["warm_started"] = True
-    _, info = flyer._env(1).reset(seed=[seed])
-    row["dispersion"] = {k: (float(v[0]) if isinstance(v[0], (int, float, np.integer, np.floating)) else str(v[0]))
-                         for k, v in info["dispersion"].items() if not k.startswith("_")}
+    row["dispersion"] = _dispersion_of(flyer, seed)
     return row
+
+
+def _dispersion_of(flyer: BatchFlyer, seed: int) -> dict:
+    """The dispersion draw of ``seed`` (scenario key -> value, JSON-ready), as a per-seed row records it."""
+    _, info = flyer._env(1).reset(seed=[int(seed)])
+    return {k: (float(v[0]) if isinstance(v[0], (int, float, np.integer, np.floating)) else str(v[0]))
+            for k, v in info["dispersion"].items() if not k.startswith("_")}
 
 
 def run_ceiling(scenario: str, dispersions: str, seeds: list[int], out: Path, *, model: str = "lumped",
@@ -477,14 +482,9 @@ def revalidate(path: Path, note: str, batch: int = 50) -> dict:
         X.append(k[:, 1])
         seeds.append(int(r["seed"]))
     X = np.asarray(X)
-    probe = flyer._env(1)
-    moved = []
-    for r in rows:  # the draws: the same seed must give the recorded dispersion
-        _, info = probe.reset(seed=[int(r["seed"])])
-        now = {k: (float(v[0]) if isinstance(v[0], (int, float, np.integer, np.floating)) else str(v[0]))
-               for k, v in info["dispersion"].items() if not k.startswith("_")}
-        if r.get("dispersion") is not None and now != r["dispersion"]:
-            moved.append(r["seed"])
+    # the draws: the same seed must give the recorded dispersion
+    moved = [r["seed"] for r in rows
+             if r.get("dispersion") is not None and _dispersion_of(flyer, r["seed"]) != r["dispersion"]]
     if moved:
         raise ValueError(f"{path}: {len(moved)} seeds draw other dispersions than recorded (seeds {moved[:10]}); "
                          f"search the ceiling again")

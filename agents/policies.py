@@ -78,6 +78,16 @@ class TensionSetpoint(StatelessPolicy):
         return out
 
 
+def push_frame(stack: np.ndarray, obs: np.ndarray) -> np.ndarray:
+    """Shift the observation stacks ``stack`` (..., k, d) one decision back, in place, and put
+    ``obs`` (..., d) last; returns the flattened stacks (..., k d): stable-baselines3 VecFrameStack's
+    layout for 1-D observations (oldest first). :class:`PPOPolicy` and ``agents.train.evaluate_vec``
+    stack with it."""
+    stack[..., :-1, :] = stack[..., 1:, :]
+    stack[..., -1, :] = obs
+    return stack.reshape(stack.shape[:-2] + (-1,))
+
+
 class PPOPolicy(Policy):
     """A trained stable-baselines3 PPO agent as a :class:`Policy`.
 
@@ -175,14 +185,6 @@ class PPOPolicy(Policy):
         self._cmd_lanes = np.zeros(n)
         self._stack_lanes = np.zeros((n, self.n_stack, self._obs_dim), dtype=np.float32)
 
-    @staticmethod
-    def _push(stack: np.ndarray, obs: np.ndarray) -> np.ndarray:
-        """Shift ``stack`` (..., k, d) one decision back, put ``obs`` (..., d) last; the flattened
-        stacks (..., k d), VecFrameStack's layout."""
-        stack[..., :-1, :] = stack[..., 1:, :]
-        stack[..., -1, :] = obs
-        return stack.reshape(stack.shape[:-2] + (-1,))
-
     def observation(self, m: dict) -> np.ndarray:
         """The environment's own observation of the measurements ``m``
         (:func:`tether_env.envs.core.observe_measurements`), float32."""
@@ -223,7 +225,7 @@ class PPOPolicy(Policy):
             self._next += self.ctrl_dt
             o = self.normalise(self.observation(m)[None, :])
             if self.n_stack > 1:
-                o = self._push(self._stack, o[0])[None, :]
+                o = push_frame(self._stack, o[0])[None, :]
             self._cmd = self._to_command(float(self.actions(o)[0]), m["t_s"])
         return self._cmd
 
@@ -241,7 +243,7 @@ class PPOPolicy(Policy):
             if self.n_stack > 1:
                 lanes_due = idx[due]
                 st = self._stack_lanes[lanes_due]
-                obs = self._push(st, obs)
+                obs = push_frame(st, obs)
                 self._stack_lanes[lanes_due] = st
             for j, a in zip(due, self.actions(obs), strict=True):
                 self._cmd_lanes[idx[j]] = self._to_command(float(a), measurements[j]["t_s"])

@@ -40,6 +40,7 @@ import yaml
 from tether_env.envs import ENV_IDS, env_id_kwargs
 from tether_env.envs.aerocapture import EVAL_SEED_BASE
 
+from .policies import push_frame
 from .residual import load_residual, residual_to_action
 
 #: activation functions a config may name (no eval of strings)
@@ -141,9 +142,7 @@ def evaluate_vec(model, obs_rms_env, env_id: str, env_kwargs: dict, seeds, resid
         if n_stack > 1:  # VecFrameStack's layout: oldest first, zeros before the first observation
             if stack is None:
                 stack = np.zeros((n, n_stack, o.shape[1]), dtype=o.dtype)
-            stack[:, :-1] = stack[:, 1:]
-            stack[:, -1] = o
-            o = stack.reshape(n, -1)
+            o = push_frame(stack, o)
         act, _ = model.predict(o, deterministic=True)
         if residual is not None:
             act = residual_to_action(residual["schedule"], residual["scale"], obs[:, 0] * venv.cfg.scales["time"], act,

@@ -356,12 +356,12 @@ def test_lagrangian_penalty_and_dual_ascent():
 
 
 def test_frame_stack_layout_is_vecframestacks():
-    """PPOPolicy's stack (agents.policies.PPOPolicy._push) is stable-baselines3's VecFrameStack on a
+    """PPOPolicy's stack (agents.policies.push_frame) is stable-baselines3's VecFrameStack on a
     1-D observation: oldest first, zeros before the episode's first observation, cleared at a reset."""
     import gymnasium as gym
     from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack
 
-    from agents.policies import PPOPolicy
+    from agents.policies import push_frame
 
     class Counter(gym.Env):
         observation_space = gym.spaces.Box(-100.0, 100.0, (2,))
@@ -385,7 +385,7 @@ def test_frame_stack_layout_is_vecframestacks():
         if o is None:  # done: VecFrameStack clears the stack and puts the reset observation last
             stack[:] = 0.0
             o = (0, 0)
-        np.testing.assert_array_equal(PPOPolicy._push(stack, np.array(o, dtype=np.float32)), want, err_msg=str(k))
+        np.testing.assert_array_equal(push_frame(stack, np.array(o, dtype=np.float32)), want, err_msg=str(k))
 
 
 @pytest.mark.slow
