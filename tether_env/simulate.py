@@ -227,10 +227,11 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
         bar = tqdm(total=None, unit="sim-s", desc=f"simulate {scn.name} ({scn.model.kind})")
     kern = model.kernels
     compiled = integ.method in FIXED_STEP_METHODS and kern is not None and kern.sample is not None
-    command.constant = pol.constant
     try:
-        sample = _sample_compiled if compiled else _sample_python
-        series, outcome = sample(scn, model, integ, command, bar, record_states)
+        if compiled:
+            series, outcome = _sample_compiled(scn, model, integ, command, bar, record_states, pol.constant)
+        else:
+            series, outcome = _sample_python(scn, model, integ, command, bar, record_states)
     finally:
         if bar is not None:
             bar.close()
@@ -317,11 +318,12 @@ SAMPLE_BUFFER_BYTES = 64e6
 
 
 def _sample_compiled(scn: Scenario, model: TetherModel, integ: Integrator, command, bar,
-                     record_states: bool) -> tuple[dict[str, np.ndarray], str | None]:
+                     record_states: bool, constant: bool = False) -> tuple[dict[str, np.ndarray], str | None]:
     """simulate's sampling loop compiled (the model's ``kernels.sample`` generator,
     :mod:`tether_env.physics.recording`): the same steps, rows and commands as
-    :func:`_sample_python`, with Python entered once per control step (the policy) or full buffer.
-    Returns (series, outcome or None)."""
+    :func:`_sample_python`, with Python entered once per control step (the policy; a ``constant``
+    one is asked once and repeated by ``command(None)``) or full buffer. Returns (series, outcome
+    or None)."""
     dt_out = scn.run.output_dt_s
     layout = [(k, ()) for k in rec.ORBIT_KEYS] + list(model.record_layout()) + [("command", ())]
     sizes = [math.prod(shape) for _, shape in layout]
@@ -346,16 +348,16 @@ def _sample_compiled(scn: Scenario, model: TetherModel, integ: Integrator, comma
                                scn.run.max_time_s, scn.approach.initial_radius_m, scn.run.settle_time_s,
                                _control_every(scn))
     end, n_rows, k_seen = OUT.RUNNING, 0, 0  # k: the output intervals stepped so far
-    constant = False  # a constant policy is asked at t = 0 only (command(None) repeats it)
+    asked = False  # a constant policy is asked at t = 0 only (command(None) repeats it)
     for code, j, k in gen:
         if bar is not None and k > k_seen:
             bar.update((k - k_seen) * dt_out)
         k_seen = k
-        if code == rec.SAMPLE_CONTROL and constant:
+        if code == rec.SAMPLE_CONTROL and constant and asked:
             rows[j, last] = command(None)
         elif code == rec.SAMPLE_CONTROL:
             rows[j, last] = command(dict(zip(meas_keys, rows[j].take(meas_cols).tolist(), strict=True)))
-            constant = bool(getattr(command, "constant", False))
+            asked = True
         elif code == rec.SAMPLE_FULL:
             row_blocks.append(rows.copy())
             state_blocks.append(states.copy())
