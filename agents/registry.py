@@ -11,6 +11,8 @@ Names::
     tension-setpoint      closed-loop tension law (mode "tension"), agents.policies.TensionSetpoint
     npc                   numerical predictor-corrector on the dumbbell (agents.npc.NPC), v0's parameters
     npc:<file.yaml>       the same with the parameters of a file (configs/policies/npc_v1.yaml: benchmark v1)
+    scheduled:<file.yaml> drag-scheduled schedule selection (agents.scheduled.DragScheduled;
+                          configs/policies/scheduled_v1.yaml: benchmark v1)
     ppo:<run dir or model.zip>   a trained stable-baselines3 agent (agents.policies.PPOPolicy); a bare
                           name or agents/pretrained/<name> is looked up among the shipped agents
 """
@@ -24,11 +26,12 @@ from tether_env.policies import Passive, Policy, Schedule
 from .common import OPEN_LOOP_OPTIMIZED, PRETRAINED
 from .npc import NPC
 from .policies import PPOPolicy, TensionSetpoint
+from .scheduled import DragScheduled
 
 #: the names this registry adds to tether_env.policies' own (passive, rate:, tension:, schedule:)
-NAMES = ("open-loop-optimized", "tension-setpoint", "npc", "npc:<file.yaml>", "ppo:<run dir>")
-_EXPECTED = ("expected passive, schedule:<file.yaml>, open-loop-optimized, tension-setpoint, npc, npc:<file.yaml> "
-             "or ppo:<run dir>")
+NAMES = ("open-loop-optimized", "tension-setpoint", "npc", "npc:<file.yaml>", "scheduled:<file.yaml>", "ppo:<run dir>")
+_EXPECTED = ("expected passive, schedule:<file.yaml>, open-loop-optimized, tension-setpoint, npc, npc:<file.yaml>, "
+             "scheduled:<file.yaml> or ppo:<run dir>")
 
 
 def _ppo_path(arg: str) -> Path:
@@ -53,6 +56,9 @@ def check_policy_spec(name: str) -> None:
         return
     if text.startswith("npc:"):
         NPC.from_file(text.partition(":")[2])
+        return
+    if text.startswith("scheduled:"):
+        DragScheduled.from_file(text.partition(":")[2])
         return
     if text.startswith("ppo:"):
         arg = text.partition(":")[2]
@@ -84,6 +90,8 @@ def make_policy(name: str) -> Policy:
         return NPC()
     if text.startswith("npc:"):
         return NPC.from_file(text.partition(":")[2])
+    if text.startswith("scheduled:"):
+        return DragScheduled.from_file(text.partition(":")[2])
     if text.startswith("ppo:"):
         return PPOPolicy(_ppo_path(text.partition(":")[2]))
     raise ValueError(f"--policy {text!r}: {_EXPECTED}")

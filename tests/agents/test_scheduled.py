@@ -1,0 +1,81 @@
+"""The drag-scheduled policy (agents/scheduled.py): the prefix, the pick at the sensing time, the
+table's lookup, the fit's leave-one-out choice, and clear errors for a bad file."""
+
+import math
+
+import numpy as np
+import pytest
+
+from agents.scheduled import DragScheduled, fit
+from tether_env.scenario import load_scenario
+
+FAMILY = [[150.0, 40.0], [150.0, 25.0], [300.0, 25.0]]
+TABLE = [[math.log(1000.0), 0], [math.log(4000.0), 1], [math.log(6000.0), 2]]
+
+
+def _m(t, e, tension=0.0):
+    return {"t_s": t, "specific_energy_J_kg": e, "tension_reel_N": tension}
+
+
+@pytest.fixture
+def scn():
+    return load_scenario("control_benchmark_v1")
+
+
+def test_prefix_then_the_tabulated_member(scn):
+    pol = DragScheduled(FAMILY, TABLE)
+    pol.reset(scn)
+    assert pol.command(_m(0.0, 1e6)) == 0.0
+    assert pol.command(_m(149.0, 1e6 - 3000.0)) == 0.0  # still the prefix: nothing picked
+    # 4500 J/kg lost at 150 s: between the second and third entries -> member 1 (150 s, 25 m/s)
+    assert pol.command(_m(150.0, 1e6 - 4500.0)) == 0.0  # its ramp starts now
+    assert pol.member == 1
+    assert pol.command(_m(175.0, 0.0)) == pytest.approx(12.5)  # the pick is held whatever follows
+    assert pol.command(_m(400.0, 0.0)) == pytest.approx(25.0)
+
+
+@pytest.mark.parametrize(("lost", "member"), [(10.0, 0), (1000.0, 0), (3999.0, 0), (4000.0, 1), (5999.0, 1),
+                                              (6000.0, 2), (1e9, 2)])
+def test_lookup_takes_the_entry_at_or_below_the_reading(lost, member):
+    assert DragScheduled(FAMILY, TABLE).pick(lost) == member
+
+
+def test_the_limiter_pays_out_above_its_fraction(scn):
+    pol = DragScheduled(FAMILY, TABLE, limiter_fraction=0.9, limiter_gain_m_s=100.0)
+    pol.reset(scn)
+    t_lim = 0.9 * scn.mission.tension_limit_fraction * scn.tether.strength_N
+    assert pol.command(_m(0.0, 0.0, 0.99 * t_lim)) == 0.0
+    assert pol.command(_m(1.0, 0.0, 1.1 * t_lim)) == pytest.approx(10.0)
+
+
+def test_fit_recovers_a_separable_table():
+    """Seeds whose reading is below 3000 J/kg fly only member 0, above only member 2: the fitted
+    table picks 0 low and 2 high, and leave-one-out gets every seed."""
+    lost = np.r_[np.linspace(1000.0, 2500.0, 10), np.linspace(3500.0, 6000.0, 10)]
+    F = np.zeros((20, 3), dtype=bool)
+    F[:10, 0] = True
+    F[10:, 2] = True
+    fitted = fit({"energy_lost_J_kg": lost.tolist(), "feasible": F.tolist(), "violation": (~F * 0.5).tolist()})
+    pol = DragScheduled(FAMILY, fitted["table"])
+    assert [pol.pick(x) for x in lost] == [0] * 10 + [2] * 10
+    assert fitted["loo_best"] == 20 and fitted["any_member"] == 20 and fitted["best_single"] == 10
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    (dict(family=[[100.0, 25.0]], table=[[0.0, 0]]), "sense_time_s"),
+    (dict(family=FAMILY, table=[[1.0, 0], [0.5, 1]]), "increase"),
+    (dict(family=FAMILY, table=[[0.0, 3]]), "member indices"),
+    (dict(family=FAMILY, table=TABLE, limiter_fraction=0.0), "limiter_fraction"),
+])
+def test_bad_parameters_are_named(kw, match):
+    with pytest.raises(ValueError, match=match):
+        DragScheduled(**kw)
+
+
+def test_bad_file_names_the_key(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("family: [[150.0, 25.0]]\ntable: [[0.0, 0]]\nsense_time: 150\n")
+    with pytest.raises(ValueError, match="unknown key 'sense_time'"):
+        DragScheduled.from_file(path)
+    with pytest.raises(ValueError, match="no such file"):
+        DragScheduled.from_file(tmp_path / "missing.yaml")
