@@ -9,18 +9,18 @@ engineer builds when the dominant dispersion (the atmosphere's density, the drag
 up early in the pass as one number, the drag the vehicle has felt, and the corridor's answer to
 that number has been tabulated beforehand with the full model.
 
-Why this family (measured, ``python -m agents.scheduled``'s study on training seeds): the per-seed
-optimum with the first 100 s of the schedule fixed at zero (the reel holds until the drag is
-sensed) is within limits on 12 of the 14 training seeds that no single hold-ramp-hold level could
-fly, with two shapes: a thin atmosphere wants a hard pay-out (35-50 m/s) through the drag pulse, a
-thick one wants the reel held through periapsis and paying out after it. Both are members of the
-family "hold until ``t_on``, ramp to ``v`` over 50 s, hold".
+Why this family (measured on training seeds 0-39, issue 14's notes): on the 14 seeds that no
+hold-ramp-hold level (t_on 150 or 200 s) flies within limits, the per-seed optimum (the ceiling's
+CMA-ES, 240 episodes) is within limits on 12 with the whole schedule free and on 11 with its first
+100 s fixed at zero (the reel holds until the drag is sensed): acting late costs little. The late
+optima have two shapes: a thin atmosphere wants a hard pay-out (35-50 m/s) through the drag pulse,
+eased after it; a thick one wants the reel held through periapsis and paying out after it. The
+family holds both (:func:`family_members`).
 
 The file (written by ``python -m agents.scheduled --fit``)::
 
     sense_time_s: 150.0          # when the reading is taken
-    ramp_s: 50.0                 # the family's ramp
-    family: [[t_on_s, v_m_s], ...]
+    family: [[[t_s, v_m_s], ...], ...]  # each member piecewise linear, 0 m/s before its first point
     table: [[ln_energy_lost, member index], ...]  # sorted; nearest reading below wins
     limiter_fraction: 0.9        # pay out above this fraction of the working tension limit
     limiter_gain_m_s: 100.0
@@ -40,7 +40,7 @@ from tether_env.policies import Policy
 
 from .common import command_range
 
-FILE_KEYS = ("sense_time_s", "ramp_s", "family", "table", "limiter_fraction", "limiter_gain_m_s", "fit")
+FILE_KEYS = ("sense_time_s", "family", "table", "limiter_fraction", "limiter_gain_m_s", "fit")
 
 
 class DragScheduled(Policy):
@@ -51,11 +51,17 @@ class DragScheduled(Policy):
     name = "scheduled"
     batchable = True
 
-    def __init__(self, family, table, sense_time_s: float = 150.0, ramp_s: float = 50.0,
+    def __init__(self, family, table, sense_time_s: float = 150.0,
                  limiter_fraction: float = 0.9, limiter_gain_m_s: float = 100.0):
-        fam = np.asarray(family, dtype=float)
-        if fam.ndim != 2 or fam.shape[1] != 2 or len(fam) < 1:
-            raise ValueError(f"family: expected a list of [t_on_s, v_m_s] pairs, got shape {fam.shape}")
+        fam = []
+        for i, member in enumerate(family):
+            pts = np.asarray(member, dtype=float)
+            if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2 or not np.all(np.isfinite(pts)) \
+                    or np.any(np.diff(pts[:, 0]) <= 0):
+                raise ValueError(f"family[{i}]: expected >= 2 [t_s, v_m_s] points with increasing times, got {member!r}")
+            fam.append(pts)
+        if not fam:
+            raise ValueError("family: no member")
         tab = np.asarray(table, dtype=float)
         if tab.ndim != 2 or tab.shape[1] != 2 or len(tab) < 1:
             raise ValueError(f"table: expected a list of [ln_energy_lost, member] pairs, got shape {tab.shape}")
@@ -64,15 +70,15 @@ class DragScheduled(Policy):
         idx = tab[:, 1]
         if np.any(idx != np.round(idx)) or idx.min() < 0 or idx.max() >= len(fam):
             raise ValueError(f"table: member indices must be integers in [0, {len(fam) - 1}]")
-        for key, value, lo in (("sense_time_s", sense_time_s, 0.0), ("ramp_s", ramp_s, 0.0)):
-            if not (math.isfinite(value) and value > lo):
-                raise ValueError(f"{key}: {value!r} must be a finite number > {lo}")
-        if np.any(fam[:, 0] < sense_time_s):
-            raise ValueError(f"family: every t_on_s must be >= sense_time_s ({sense_time_s}): the pick is made then")
+        if not (math.isfinite(sense_time_s) and sense_time_s > 0.0):
+            raise ValueError(f"sense_time_s: {sense_time_s!r} must be a finite number > 0")
+        if any(pts[0, 0] < sense_time_s or pts[0, 1] != 0.0 for pts in fam):
+            raise ValueError(f"family: every member must start at 0 m/s at or after sense_time_s ({sense_time_s}): "
+                             "the reel holds until the pick")
         if not (0.0 < limiter_fraction <= 1.0):
             raise ValueError(f"limiter_fraction: {limiter_fraction!r} must lie in (0, 1]")
         self.family, self.table = fam, tab
-        self.sense_t, self.ramp = float(sense_time_s), float(ramp_s)
+        self.sense_t = float(sense_time_s)
         self.limiter_fraction, self.limiter_gain = float(limiter_fraction), float(limiter_gain_m_s)
 
     @classmethod
@@ -91,7 +97,7 @@ class DragScheduled(Policy):
         for key in ("family", "table"):
             if key not in raw:
                 raise ValueError(f"{path}: missing key {key!r}")
-        kw = {k: raw[k] for k in ("sense_time_s", "ramp_s", "limiter_fraction", "limiter_gain_m_s") if k in raw}
+        kw = {k: raw[k] for k in ("sense_time_s", "limiter_fraction", "limiter_gain_m_s") if k in raw}
         for k, v in kw.items():
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"{path}: {k} must be a finite number, got {v!r}")
@@ -118,8 +124,8 @@ class DragScheduled(Policy):
         """The scheduled command at ``t`` (before the pick: the prefix, 0)."""
         if self.member < 0:
             return 0.0
-        t_on, v = self.family[self.member]
-        return float(v * min(max((t - t_on) / self.ramp, 0.0), 1.0))
+        pts = self.family[self.member]
+        return float(np.interp(t, pts[:, 0], pts[:, 1], left=0.0))
 
     def command(self, m: dict) -> float:
         t = m["t_s"]
@@ -135,14 +141,20 @@ class DragScheduled(Policy):
 
 
 # --- the fit: the family flown on training seeds, the table chosen by leave-one-out -----------------
-def family_members(t_ons=(150.0, 200.0, 250.0, 300.0), speeds=tuple(range(0, 51, 5))) -> list[tuple[float, float]]:
-    """The family: hold until t_on, ramp to v over 50 s, hold (m/s; v >= 0: a thick atmosphere is
-    answered by waiting, not by reeling in, which the study found over the tension limit)."""
-    return [(float(t), float(v)) for t in t_ons for v in speeds]
+def family_members() -> list[list[list[float]]]:
+    """The family (points [t_s, v_m_s]): hold until t_on, ramp to v over 50 s, hold (t_on 150-300 s,
+    v 0-50 m/s; v >= 0: a thick atmosphere is answered by waiting, not by reeling in, which the
+    study found over the tension limit); and a hard pay-out, 35-50 m/s from t_on 150 or 200 s, eased
+    to 25 or 10 m/s over 300-350 s (the shape of the late-acting per-seed optima of thin
+    atmospheres: a hard pay-out held to the end runs the tether slack or over-brakes)."""
+    out = [[[t, 0.0], [t + 50.0, float(v)]] for t in (150.0, 200.0, 250.0, 300.0) for v in range(0, 51, 5)]
+    out += [[[t, 0.0], [t + 50.0, float(v)], [300.0, float(v)], [350.0, float(w)]]
+            for t in (150.0, 200.0) for v in (35, 40, 45, 50) for w in (25, 10)]
+    return out
 
 
 def study(seeds: list[int], family, sense_time_s: float, scenario: str = "control_benchmark_v1",
-          dispersions: str = "nominal", ramp_s: float = 50.0, progress: bool = True) -> dict:
+          dispersions: str = "nominal", progress: bool = True) -> dict:
     """Fly every family member on every seed (one vector-env batch per seed) and read each seed's
     energy lost by ``sense_time_s`` under the common prefix; deterministic."""
     from tqdm import tqdm
@@ -152,12 +164,12 @@ def study(seeds: list[int], family, sense_time_s: float, scenario: str = "contro
     flyer = BatchFlyer(scenario, dispersions, "lumped")
     vmax = flyer.cfg.command_range[1]
     ctrl = flyer.cfg.ctrl_dt_s
-    # the family as knot schedules of the ceiling's flyer: t_on and t_on + ramp must be knots
+    # the family as knot schedules of the ceiling's flyer (exact: every point is a knot time)
     knots = set(KNOT_TIMES.tolist())
-    for t_on, _ in family:
-        if t_on not in knots or t_on + ramp_s not in knots:
-            raise ValueError(f"family: t_on {t_on} s and t_on + ramp must be knot times {sorted(knots)}")
-    X = np.array([np.clip((KNOT_TIMES - t_on) / ramp_s, 0.0, 1.0) * v / vmax for t_on, v in family])
+    for member in family:
+        if any(t not in knots for t, _ in member):
+            raise ValueError(f"family: member {member}: every point's time must be a knot time {sorted(knots)}")
+    X = np.array([np.interp(KNOT_TIMES, [t for t, _ in m], [v for _, v in m], left=0.0) / vmax for m in family])
     env = flyer._env(len(seeds))
     _, info = env.reset(seed=[int(s) for s in seeds])
     e0 = np.asarray(info["specific_energy_J_kg"], dtype=float).copy()
@@ -170,7 +182,7 @@ def study(seeds: list[int], family, sense_time_s: float, scenario: str = "contro
         res = flyer.fly(X, [int(s)] * len(X))
         feasible[i] = [r["feasible"] for r in res]
         violation[i] = [r["violation"] for r in res]
-    return {"seeds": [int(s) for s in seeds], "family": [list(m) for m in family], "energy_lost_J_kg": lost.tolist(),
+    return {"seeds": [int(s) for s in seeds], "family": [[list(p) for p in m] for m in family], "energy_lost_J_kg": lost.tolist(),
             "feasible": feasible.tolist(), "violation": violation.tolist()}
 
 
@@ -205,7 +217,7 @@ def fit(result: dict, bandwidths=(0.03, 0.05, 0.08, 0.12, 0.2, 0.3)) -> dict:
             "n": len(xs), "table": table}
 
 
-def write_yaml(path: Path, fitted: dict, result: dict, sense_time_s: float, ramp_s: float, argv: list[str],
+def write_yaml(path: Path, fitted: dict, result: dict, sense_time_s: float, argv: list[str],
                wall_s: float) -> None:
     import shlex
 
@@ -219,10 +231,12 @@ def write_yaml(path: Path, fitted: dict, result: dict, sense_time_s: float, ramp
         f"#   some member within limits: {fitted['any_member']}/{n}; the best single member: {fitted['best_single']}/{n};",
         f"#   this table, leave-one-out: {fitted['loo_best']}/{n} (in sample {fitted['in_sample']}/{n});",
         f"#   kernel bandwidth {fitted['bandwidth']} in ln(energy lost), by leave-one-out over {fitted['loo']}.",
-        f"# Regenerate ({wall_s:.0f} s): python -m agents.scheduled " + shlex.join(argv),
+        "# Regenerate: python -m agents.scheduled " + shlex.join(argv) + (f" ({wall_s:.0f} s)" if wall_s > 60 else ""),
+        "# (with --study FILE an existing study is refitted; without it, or naming a new file, the family is flown",
+        "#  on the training seeds first: ~10 min on 2 cores)",
     ]
-    body = {"sense_time_s": float(sense_time_s), "ramp_s": float(ramp_s),
-            "family": [[float(a), float(b)] for a, b in result["family"]],
+    body = {"sense_time_s": float(sense_time_s),
+            "family": [[[float(a), float(b)] for a, b in m] for m in result["family"]],
             "table": [[round(float(x), 5), int(k)] for x, k in fitted["table"]],
             "limiter_fraction": 0.9, "limiter_gain_m_s": 100.0}
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -258,7 +272,7 @@ def main(argv=None) -> int:
         if args.study is not None:
             args.study.write_text(json.dumps(result))
     fitted = fit(result)
-    write_yaml(args.out, fitted, result, args.sense_time_s, 50.0, argv, time.perf_counter() - t0)
+    write_yaml(args.out, fitted, result, args.sense_time_s, argv, time.perf_counter() - t0)
     print(json.dumps({k: v for k, v in fitted.items() if k != "table"}, indent=1))
     print(f"wrote {args.out}")
     return 0

@@ -15,7 +15,8 @@ from tether_env.envs.vector import TetherAerocaptureVectorEnv
 from tether_env.policies import Policy, Schedule
 
 SCENARIO = "control_benchmark_v1"
-POLICIES = ["passive", "schedule:configs/policies/open_loop_v1.yaml", "tension-setpoint",
+POLICIES = ["passive", "schedule:configs/policies/open_loop_v1.yaml", "scheduled:configs/policies/scheduled_v1.yaml",
+            "tension-setpoint",
             "ppo:agents/pretrained/ppo_rate_lumped"]
 
 

@@ -9,7 +9,7 @@ import pytest
 from agents.scheduled import DragScheduled, fit
 from tether_env.scenario import load_scenario
 
-FAMILY = [[150.0, 40.0], [150.0, 25.0], [300.0, 25.0]]
+FAMILY = [[[150.0, 0.0], [200.0, 40.0]], [[150.0, 0.0], [200.0, 25.0]], [[300.0, 0.0], [350.0, 25.0]]]
 TABLE = [[math.log(1000.0), 0], [math.log(4000.0), 1], [math.log(6000.0), 2]]
 
 
@@ -62,7 +62,8 @@ def test_fit_recovers_a_separable_table():
 
 
 @pytest.mark.parametrize(("kw", "match"), [
-    (dict(family=[[100.0, 25.0]], table=[[0.0, 0]]), "sense_time_s"),
+    (dict(family=[[[100.0, 0.0], [150.0, 25.0]]], table=[[0.0, 0]]), "sense_time_s"),
+    (dict(family=[[[150.0, 0.0]]], table=[[0.0, 0]]), "points"),
     (dict(family=FAMILY, table=[[1.0, 0], [0.5, 1]]), "increase"),
     (dict(family=FAMILY, table=[[0.0, 3]]), "member indices"),
     (dict(family=FAMILY, table=TABLE, limiter_fraction=0.0), "limiter_fraction"),
@@ -74,8 +75,23 @@ def test_bad_parameters_are_named(kw, match):
 
 def test_bad_file_names_the_key(tmp_path):
     path = tmp_path / "s.yaml"
-    path.write_text("family: [[150.0, 25.0]]\ntable: [[0.0, 0]]\nsense_time: 150\n")
+    path.write_text("family: [[[150.0, 0.0], [200.0, 25.0]]]\ntable: [[0.0, 0]]\nsense_time: 150\n")
     with pytest.raises(ValueError, match="unknown key 'sense_time'"):
         DragScheduled.from_file(path)
     with pytest.raises(ValueError, match="no such file"):
         DragScheduled.from_file(tmp_path / "missing.yaml")
+
+
+def test_the_shipped_table_is_the_fit_of_its_stored_study():
+    """configs/policies/scheduled_v1.yaml is what agents.scheduled's fit makes of the study stored
+    beside it (training seeds 0-59): the table is reproducible without re-flying the family."""
+    import json
+
+    from agents.common import ROOT
+
+    result = json.loads((ROOT / "configs/policies/scheduled_v1_study.json").read_text())
+    shipped = DragScheduled.from_file(ROOT / "configs/policies/scheduled_v1.yaml")
+    fitted = fit(result)
+    assert np.allclose(shipped.table, np.round(np.asarray(fitted["table"], dtype=float), 5), rtol=0, atol=0)
+    assert [p.tolist() for p in shipped.family] == result["family"]
+    assert fitted["loo_best"] == 43 and fitted["n"] == 60
