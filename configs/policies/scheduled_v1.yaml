@@ -4,7 +4,7 @@
 #   some member within limits: 47/60; the best single member: 38/60;
 #   this table, leave-one-out: 43/60 (in sample 45/60);
 #   kernel bandwidth 0.03 in ln(energy lost), by leave-one-out over {'0.03': 43, '0.05': 42, '0.08': 42, '0.12': 42, '0.2': 39, '0.3': 38}.
-# Regenerate: python -m agents.scheduled --study configs/policies/scheduled_v1_study.json --train-seeds 60 --out configs/policies/scheduled_v1.yaml
+# Regenerate: python -m agents.fit_scheduled --study configs/policies/scheduled_v1_study.json --train-seeds 60 --out configs/policies/scheduled_v1.yaml
 # (with --study FILE an existing study is refitted; without it, or naming a new file, the family is flown
 #  on the training seeds first: ~10 min on 2 cores)
 sense_time_s: 150.0

@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from agents.scheduled import DragScheduled, fit
+from agents.fit_scheduled import fit
+from agents.scheduled import DragScheduled
 from tether_env.scenario import load_scenario
 
 FAMILY = [[[150.0, 0.0], [200.0, 40.0]], [[150.0, 0.0], [200.0, 25.0]], [[300.0, 0.0], [350.0, 25.0]]]

@@ -1,0 +1,160 @@
+"""``python -m agents.fit_scheduled``: the drag-scheduled policy's table (:mod:`agents.scheduled`),
+fitted on training seeds.
+
+    python -m agents.fit_scheduled --train-seeds 60 [--study STUDY.json] --out configs/policies/scheduled_v1.yaml
+
+It flies the family (:func:`family_members`) on every training seed as lanes of the vector
+environment, reads each seed's energy lost at the sensing time under the common prefix, and picks,
+for each reading, the member flown within limits on the most nearby training seeds (a Gaussian kernel
+in ln energy lost, its bandwidth by leave-one-out). Kept apart from the policy so that the registry
+(policy) does not import the ceiling's flyer (the fit).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+
+# --- the fit: the family flown on training seeds, the table chosen by leave-one-out -----------------
+def family_members() -> list[list[list[float]]]:
+    """The family (points [t_s, v_m_s]): hold until t_on, ramp to v over 50 s, hold (t_on 150-300 s,
+    v 0-50 m/s; v >= 0: a thick atmosphere is answered by waiting, not by reeling in, which the
+    study found over the tension limit); and a hard pay-out, 35-50 m/s from t_on 150 or 200 s, eased
+    to 25 or 10 m/s over 300-350 s (the shape of the late-acting per-seed optima of thin
+    atmospheres: a hard pay-out held to the end runs the tether slack or over-brakes)."""
+    out = [[[t, 0.0], [t + 50.0, float(v)]] for t in (150.0, 200.0, 250.0, 300.0) for v in range(0, 51, 5)]
+    out += [[[t, 0.0], [t + 50.0, float(v)], [300.0, float(v)], [350.0, float(w)]]
+            for t in (150.0, 200.0) for v in (35, 40, 45, 50) for w in (25, 10)]
+    return out
+
+
+def study(seeds: list[int], family, sense_time_s: float, scenario: str = "control_benchmark_v1",
+          dispersions: str = "nominal", progress: bool = True) -> dict:
+    """Fly every family member on every seed (one vector-env batch per seed) and read each seed's
+    energy lost by ``sense_time_s`` under the common prefix; deterministic."""
+    from tqdm import tqdm
+
+    from .ceiling import KNOT_TIMES, BatchFlyer
+
+    flyer = BatchFlyer(scenario, dispersions, "lumped")
+    vmax = flyer.cfg.command_range[1]
+    ctrl = flyer.cfg.ctrl_dt_s
+    # the family as knot schedules of the ceiling's flyer (exact: every point is a knot time)
+    knots = set(KNOT_TIMES.tolist())
+    for member in family:
+        if any(t not in knots for t, _ in member):
+            raise ValueError(f"family: member {member}: every point's time must be a knot time {sorted(knots)}")
+    X = np.array([np.interp(KNOT_TIMES, [t for t, _ in m], [v for _, v in m], left=0.0) / vmax for m in family])
+    env = flyer._env(len(seeds))
+    _, info = env.reset(seed=[int(s) for s in seeds])
+    e0 = np.asarray(info["specific_energy_J_kg"], dtype=float).copy()
+    for _ in range(int(round(sense_time_s / ctrl))):
+        _, _, _, _, info = env.step(np.zeros((len(seeds), 1), np.float32))
+    lost = e0 - np.asarray(info["specific_energy_J_kg"], dtype=float)
+    feasible = np.zeros((len(seeds), len(family)), dtype=bool)
+    violation = np.zeros((len(seeds), len(family)))
+    for i, s in enumerate(tqdm(seeds, desc="family x seeds", disable=not progress)):
+        res = flyer.fly(X, [int(s)] * len(X))
+        feasible[i] = [r["feasible"] for r in res]
+        violation[i] = [r["violation"] for r in res]
+    return {"seeds": [int(s) for s in seeds], "family": [[list(p) for p in m] for m in family], "energy_lost_J_kg": lost.tolist(),
+            "feasible": feasible.tolist(), "violation": violation.tolist()}
+
+
+def _choose(x: float, xs: np.ndarray, F: np.ndarray, V: np.ndarray, h: float, skip: int = -1) -> int:
+    w = np.exp(-0.5 * ((xs - x) / h) ** 2)
+    if skip >= 0:
+        w[skip] = 0.0
+    # kernel-weighted share of neighbours flown within limits; ties to the smaller capped violation
+    score = w @ F - 1e-3 * (w @ np.minimum(V, 1.0))
+    return int(np.argmax(score))
+
+
+def fit(result: dict, bandwidths=(0.03, 0.05, 0.08, 0.12, 0.2, 0.3)) -> dict:
+    """The table from a :func:`study`: for each reading, the member flown within limits on the most
+    training seeds near it (a Gaussian kernel in ln energy lost); the bandwidth by leave-one-out."""
+    xs = np.log(np.maximum(np.asarray(result["energy_lost_J_kg"]), 1e-300))
+    F = np.asarray(result["feasible"], dtype=float)
+    V = np.asarray(result["violation"], dtype=float)
+    loo = {}
+    for h in bandwidths:
+        loo[h] = int(sum(F[i, _choose(xs[i], xs, F, V, h, skip=i)] for i in range(len(xs))))
+    h = max(bandwidths, key=lambda b: (loo[b], b))
+    grid = np.linspace(xs.min() - 0.1, xs.max() + 0.1, 241)
+    picks = [_choose(g, xs, F, V, h) for g in grid]
+    table = [[float(grid[0]), picks[0]]]
+    for g0, g1, a, b in zip(grid[:-1], grid[1:], picks[:-1], picks[1:], strict=True):
+        if b != a:
+            table.append([float(0.5 * (g0 + g1)), b])
+    in_sample = int(sum(F[i, _choose(xs[i], xs, F, V, h)] for i in range(len(xs))))
+    return {"bandwidth": h, "loo": {str(k): v for k, v in loo.items()}, "loo_best": loo[h], "in_sample": in_sample,
+            "any_member": int(F.any(axis=1).sum()), "best_single": int(F.sum(axis=0).max()),
+            "n": len(xs), "table": table}
+
+
+def write_yaml(path: Path, fitted: dict, result: dict, sense_time_s: float, argv: list[str],
+               wall_s: float) -> None:
+    import shlex
+
+    import yaml
+
+    n = fitted["n"]
+    head = [
+        "# Drag-scheduled schedule selection for control_benchmark_v1 (agents/scheduled.py): hold until",
+        f"# {sense_time_s:g} s, read the specific energy lost, fly the tabulated member of the family.",
+        f"# Fitted on training seeds {result['seeds'][0]}..{result['seeds'][-1]} ({n}; never evaluation seeds):",
+        f"#   some member within limits: {fitted['any_member']}/{n}; the best single member: {fitted['best_single']}/{n};",
+        f"#   this table, leave-one-out: {fitted['loo_best']}/{n} (in sample {fitted['in_sample']}/{n});",
+        f"#   kernel bandwidth {fitted['bandwidth']} in ln(energy lost), by leave-one-out over {fitted['loo']}.",
+        "# Regenerate: python -m agents.fit_scheduled " + shlex.join(argv) + (f" ({wall_s:.0f} s)" if wall_s > 60 else ""),
+        "# (with --study FILE an existing study is refitted; without it, or naming a new file, the family is flown",
+        "#  on the training seeds first: ~10 min on 2 cores)",
+    ]
+    body = {"sense_time_s": float(sense_time_s),
+            "family": [[[float(a), float(b)] for a, b in m] for m in result["family"]],
+            "table": [[round(float(x), 5), int(k)] for x, k in fitted["table"]],
+            "limiter_fraction": 0.9, "limiter_gain_m_s": 100.0}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(head) + "\n" + yaml.safe_dump(body, sort_keys=False, default_flow_style=None))
+
+
+def main(argv=None) -> int:
+    import argparse
+    import json
+    import sys
+    import time
+
+    ap = argparse.ArgumentParser(prog="python -m agents.fit_scheduled", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default="control_benchmark_v1")
+    ap.add_argument("--dispersions", default="nominal")
+    ap.add_argument("--train-seeds", type=int, default=60, help="training seeds 0..N-1 (default 60)")
+    ap.add_argument("--sense-time-s", type=float, default=150.0)
+    ap.add_argument("--study", type=Path, default=None, help="reuse (or write) the family study JSON here")
+    ap.add_argument("--out", type=Path, required=True, help="the policy file to write (YAML)")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if args.train_seeds < 5:
+        ap.error(f"--train-seeds: {args.train_seeds} must be >= 5")
+    if not (math.isfinite(args.sense_time_s) and 0.0 < args.sense_time_s <= 150.0):
+        ap.error(f"--sense-time-s: {args.sense_time_s} must lie in (0, 150] (the family's first t_on)")
+    t0 = time.perf_counter()
+    if args.study is not None and args.study.is_file():
+        result = json.loads(args.study.read_text())
+    else:
+        result = study(list(range(args.train_seeds)), family_members(), args.sense_time_s, args.scenario,
+                       args.dispersions, progress=not args.no_progress)
+        if args.study is not None:
+            args.study.write_text(json.dumps(result))
+    fitted = fit(result)
+    write_yaml(args.out, fitted, result, args.sense_time_s, argv, time.perf_counter() - t0)
+    print(json.dumps({k: v for k, v in fitted.items() if k != "table"}, indent=1))
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
