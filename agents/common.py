@@ -66,3 +66,22 @@ def snapshot_changes(old: dict, new: dict, prefix: str = "") -> list[str]:
             out += snapshot_changes(old.get(k), new.get(k), f"{prefix}{k}.")
         return out
     return [] if old == new else [prefix.rstrip(".")]
+
+
+def read_parameter_file(path, spec: str, what: str) -> tuple:
+    """``(path, mapping)`` of a policy's YAML parameter file (``spec``: the policy prefix, ``npc``,
+    ``scheduled``): ValueError naming the file for a missing file, unparsable YAML or a non-mapping."""
+    from pathlib import Path
+
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{spec}:{path}: no such parameter file")
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{spec}:{path}: not valid YAML ({exc.__class__.__name__})") from None
+    if not isinstance(raw, dict):
+        raise ValueError(f"{path}: expected a mapping of {what}")
+    return path, raw

@@ -121,18 +121,10 @@ class NPC(Policy):
         """An NPC with the parameters of a YAML file (``npc:<file.yaml>``): a mapping of
         :attr:`FILE_KEYS`; ``base_schedule`` is a schedule file, relative to the parameter file's
         folder or the repository root. ValueError naming the file and key for anything else."""
-        from pathlib import Path
 
-        import yaml
+        from .common import ROOT, read_parameter_file
 
-        from .common import ROOT
-
-        path = Path(path)
-        if not path.is_file():
-            raise ValueError(f"npc:{path}: no such parameter file")
-        raw = yaml.safe_load(path.read_text())
-        if not isinstance(raw, dict):
-            raise ValueError(f"{path}: expected a mapping of NPC parameters ({', '.join(cls.FILE_KEYS)})")
+        path, raw = read_parameter_file(path, "npc", f"NPC parameters ({', '.join(cls.FILE_KEYS)})")
         kw = {}
         for key, value in raw.items():
             if key not in cls.FILE_KEYS:

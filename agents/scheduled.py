@@ -32,15 +32,14 @@ first member, above the last the last one.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
 from tether_env.policies import Policy
 
-from .common import command_range
+from .common import command_range, read_parameter_file
 
-FILE_KEYS = ("sense_time_s", "family", "table", "limiter_fraction", "limiter_gain_m_s", "fit")
+FILE_KEYS = ("sense_time_s", "family", "table", "limiter_fraction", "limiter_gain_m_s")
 
 
 class DragScheduled(Policy):
@@ -65,6 +64,8 @@ class DragScheduled(Policy):
         tab = np.asarray(table, dtype=float)
         if tab.ndim != 2 or tab.shape[1] != 2 or len(tab) < 1:
             raise ValueError(f"table: expected a list of [ln_energy_lost, member] pairs, got shape {tab.shape}")
+        if not np.all(np.isfinite(tab)):
+            raise ValueError("table: every entry must be a finite number")
         if np.any(np.diff(tab[:, 0]) <= 0):
             raise ValueError("table: the readings (first column) must increase strictly")
         idx = tab[:, 1]
@@ -83,14 +84,7 @@ class DragScheduled(Policy):
 
     @classmethod
     def from_file(cls, path) -> DragScheduled:
-        import yaml
-
-        path = Path(path)
-        if not path.is_file():
-            raise ValueError(f"scheduled:{path}: no such file")
-        raw = yaml.safe_load(path.read_text())
-        if not isinstance(raw, dict):
-            raise ValueError(f"{path}: expected a mapping with keys {', '.join(FILE_KEYS)}")
+        path, raw = read_parameter_file(path, "scheduled", f"keys {', '.join(FILE_KEYS)}")
         bad = [k for k in raw if k not in FILE_KEYS]
         if bad:
             raise ValueError(f"{path}: unknown key {bad[0]!r}; allowed: {', '.join(FILE_KEYS)}")

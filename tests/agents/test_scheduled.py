@@ -79,7 +79,7 @@ def test_bad_file_names_the_key(tmp_path):
     path.write_text("family: [[[150.0, 0.0], [200.0, 25.0]]]\ntable: [[0.0, 0]]\nsense_time: 150\n")
     with pytest.raises(ValueError, match="unknown key 'sense_time'"):
         DragScheduled.from_file(path)
-    with pytest.raises(ValueError, match="no such file"):
+    with pytest.raises(ValueError, match="no such parameter file"):
         DragScheduled.from_file(tmp_path / "missing.yaml")
 
 
