@@ -30,7 +30,7 @@ from tether_env.envs.rollout import run_episode  # noqa: F401 - the adapter, re-
 from tether_env.policies import Policy, StatelessPolicy, lane_count, lane_indices
 
 from .common import OPEN_LOOP_OPTIMIZED, PRETRAINED, ROOT, command_range  # noqa: F401 - re-exported
-from .residual import load_residual, residual_to_action
+from .residual import ResidualBase, base_to_action, load_residual
 
 
 class TensionSetpoint(StatelessPolicy):
@@ -96,8 +96,9 @@ class PPOPolicy(Policy):
     the measurements exactly as the environment's ``observation="measured"`` does (offset, scale,
     clip to +-10), normalised with the saved VecNormalize statistics; the action (deterministic) is
     held for the ``ctrl_dt_s`` the agent was trained with, so it can fly a finer control step. An agent
-    trained with ``residual_schedule`` adds its action to that schedule's mean over the step, as in
-    training (the run directory keeps a copy of the schedule). An agent trained with ``frame_stack``
+    trained with ``residual_schedule`` or ``residual_policy`` adds its action to that base plan's
+    mean over the step, as in training (:class:`agents.residual.ResidualBase`; the run directory keeps
+    a copy of the plan's file). An agent trained with ``frame_stack``
     k sees its last k normalised observations (one per decision, oldest first, zeros before the
     episode's first), as ``VecFrameStack`` gave them in training.
 
@@ -171,11 +172,14 @@ class PPOPolicy(Policy):
         self._cmd = 0.0
         self._next_lanes: np.ndarray | None = None
         self._cmd_lanes: np.ndarray | None = None
+        self._base: ResidualBase | None = None
+        self._base_lanes: ResidualBase | None = None
 
     def reset(self, scenario) -> None:
         self._next = 0.0
         self._cmd = 0.0
         self._stack[:] = 0.0
+        self._base = None if self.residual is None else ResidualBase(self.residual, scenario, 1, self.ctrl_dt)
 
     def reset_batch(self, scenario, n: int) -> None:
         """Start ``n`` lanes: each holds its own next decision time, command and observation stack
@@ -184,6 +188,7 @@ class PPOPolicy(Policy):
         self._next_lanes = np.zeros(n)
         self._cmd_lanes = np.zeros(n)
         self._stack_lanes = np.zeros((n, self.n_stack, self._obs_dim), dtype=np.float32)
+        self._base_lanes = None if self.residual is None else ResidualBase(self.residual, scenario, n, self.ctrl_dt)
 
     def observation(self, m: dict) -> np.ndarray:
         """The environment's own observation of the measurements ``m``
@@ -213,11 +218,12 @@ class PPOPolicy(Policy):
         a, _ = self.model.predict(obs, deterministic=True)
         return np.clip(np.asarray(a).reshape(len(obs), -1)[:, 0].astype(float), -1.0, 1.0)
 
-    def _to_command(self, a: float, t_s: float) -> float:
-        """The physical command of action ``a`` decided at ``t_s`` (on the residual schedule, if any)."""
+    def _to_command(self, a: float, m: dict, base: ResidualBase | None, lane: int = 0) -> float:
+        """The physical command of action ``a`` decided on measurements ``m`` (on the residual's base
+        plan, if any: lane ``lane`` of ``base``)."""
         if self.residual is not None:
-            a = float(residual_to_action(self.residual["schedule"], self.residual["scale"], [t_s], [a],
-                                         self.ctrl_dt, self.lo, self.hi)[0, 0])
+            plan = base.means([lane], [m["t_s"]], [m])
+            a = float(base_to_action(plan, self.residual["scale"], [a], self.hi, self.lo)[0, 0])
         return action_to_command(a, self.lo, self.hi)
 
     def command(self, m: dict) -> float:
@@ -226,7 +232,7 @@ class PPOPolicy(Policy):
             o = self.normalise(self.observation(m)[None, :])
             if self.n_stack > 1:
                 o = push_frame(self._stack, o[0])[None, :]
-            self._cmd = self._to_command(float(self.actions(o)[0]), m["t_s"])
+            self._cmd = self._to_command(float(self.actions(o)[0]), m, self._base)
         return self._cmd
 
     def command_batch(self, measurements: list[dict], lanes=None) -> np.ndarray:
@@ -246,7 +252,7 @@ class PPOPolicy(Policy):
                 obs = push_frame(st, obs)
                 self._stack_lanes[lanes_due] = st
             for j, a in zip(due, self.actions(obs), strict=True):
-                self._cmd_lanes[idx[j]] = self._to_command(float(a), measurements[j]["t_s"])
+                self._cmd_lanes[idx[j]] = self._to_command(float(a), measurements[j], self._base_lanes, int(idx[j]))
         return self._cmd_lanes[idx].copy()
 
 

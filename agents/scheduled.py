@@ -121,6 +121,15 @@ class DragScheduled(Policy):
         pts = self.family[self.member]
         return float(np.interp(t, pts[:, 0], pts[:, 1], left=0.0))
 
+    def rate_mean(self, t0: float, dt: float, n: int = 21) -> float:
+        """The plan's mean command over [t0, t0 + dt] (``n`` samples, as
+        :func:`agents.residual.schedule_mean`): what a residual agent's control step adds to."""
+        if self.member < 0:
+            return 0.0
+        pts = self.family[self.member]
+        ts = t0 + np.linspace(0.0, dt, n)
+        return float(np.interp(ts, pts[:, 0], pts[:, 1], left=0.0).mean())
+
     def command(self, m: dict) -> float:
         t = m["t_s"]
         if self.e0 is None:

@@ -7,8 +7,9 @@ The config is YAML keyed by environment id (rl-baselines3-zoo style, see ``confi
 are never evaluated (activation functions are names from :data:`ACTIVATIONS`). Training runs on
 :class:`tether_env.envs.sb3.TetherAerocaptureSB3VecEnv` (all lanes in one numba call per step)
 wrapped in ``VecNormalize``; lane i is seeded ``seed * n_envs + i`` (always below
-``EVAL_SEED_BASE``). With ``residual_schedule`` the action is a residual on that open-loop schedule
-(``residual_scale`` x the speed limit, :class:`agents.residual.ResidualScheduleVecEnv`). Every
+``EVAL_SEED_BASE``). With ``residual_schedule`` the action is a residual on that open-loop schedule,
+with ``residual_policy: scheduled:<file.yaml>`` on the drag-scheduled selection's plan
+(``residual_scale`` x the speed limit, :class:`agents.residual.ResidualVecEnv`). Every
 ``eval_freq`` steps the deterministic policy flies the same held-out seeds (``eval_seed_base + k``,
 also below ``EVAL_SEED_BASE``), the rates go to TensorBoard and the best
 model is kept. Each run directory holds::
@@ -41,7 +42,7 @@ from tether_env.envs import ENV_IDS, env_id_kwargs
 from tether_env.envs.aerocapture import EVAL_SEED_BASE
 
 from .policies import push_frame
-from .residual import load_residual, residual_to_action
+from .residual import ResidualBase, base_to_action, load_residual
 
 #: activation functions a config may name (no eval of strings)
 ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "gelu": "GELU"}
@@ -49,8 +50,8 @@ ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "gelu": "GELU"}
 PPO_KEYS = ("learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range", "ent_coef",
             "vf_coef", "max_grad_norm", "target_kl", "use_sde", "sde_sample_freq", "normalize_advantage")
 OUR_KEYS = ("env_kwargs", "n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "eval_freq",
-            "n_eval_episodes", "eval_seed_base", "checkpoint_freq", "device", "residual_schedule", "residual_scale",
-            "lagrangian", "frame_stack")
+            "n_eval_episodes", "eval_seed_base", "checkpoint_freq", "device", "residual_schedule", "residual_policy",
+            "residual_scale", "lagrangian", "frame_stack")
 
 
 def load_config(path: str | Path, env_id: str | None = None) -> tuple[str, dict]:
@@ -107,15 +108,15 @@ def policy_kwargs_from(cfg: dict) -> dict:
 
 
 def make_venv(env_id: str, n_envs: int, env_kwargs: dict, residual: dict | None = None):
-    """The SB3 VecEnv (native vector env); with ``residual`` ({"schedule": Schedule, "scale": f}) the
-    agent's action is a residual on the open-loop schedule (:class:`agents.residual.ResidualScheduleVecEnv`)."""
+    """The SB3 VecEnv (native vector env); with ``residual`` (:func:`agents.residual.load_residual`)
+    the agent's action is a residual on its base plan (:class:`agents.residual.ResidualVecEnv`)."""
     from tether_env.envs.sb3 import TetherAerocaptureSB3VecEnv
 
     venv = TetherAerocaptureSB3VecEnv(num_envs=n_envs, **{**env_id_kwargs(env_id), **env_kwargs})
     if residual is not None:
-        from .residual import ResidualScheduleVecEnv
+        from .residual import ResidualVecEnv
 
-        venv = ResidualScheduleVecEnv(venv, residual["schedule"], residual["scale"])
+        venv = ResidualVecEnv(venv, residual)
     return venv
 
 
@@ -124,14 +125,17 @@ def evaluate_vec(model, obs_rms_env, env_id: str, env_kwargs: dict, seeds, resid
     """Fly the deterministic policy once on each seed (one lane per seed, native vector env; the
     last ``n_stack`` normalised observations stacked, as in training); returns success (captured) and
     within-limits (captured with zero cost) rates and the mean return."""
+    from tether_env.envs.core import measurements
     from tether_env.envs.vector import TetherAerocaptureVectorEnv
 
     seeds = list(seeds)
     venv = TetherAerocaptureVectorEnv(len(seeds), **{**env_id_kwargs(env_id), **env_kwargs})
     obs, _ = venv.reset(seed=seeds)
+    n = len(seeds)
     if residual is not None:
         lo, hi = venv.cfg.command_range
-    n = len(seeds)
+        base = ResidualBase(residual, venv.cfg.scenario, n, venv.cfg.ctrl_dt_s)
+        lanes = np.arange(n)
     done = np.zeros(n, dtype=bool)
     ret = np.zeros(n)
     cost = np.zeros(n)
@@ -144,9 +148,9 @@ def evaluate_vec(model, obs_rms_env, env_id: str, env_kwargs: dict, seeds, resid
                 stack = np.zeros((n, n_stack, o.shape[1]), dtype=o.dtype)
             o = push_frame(stack, o)
         act, _ = model.predict(o, deterministic=True)
-        if residual is not None:
-            act = residual_to_action(residual["schedule"], residual["scale"], obs[:, 0] * venv.cfg.scales["time"], act,
-                                     venv.cfg.ctrl_dt_s, lo, hi)
+        if residual is not None:  # finished lanes are stepped on (and ignored): their base reads on too
+            meas = [measurements(venv.batch, int(i)) for i in lanes]
+            act = base_to_action(base.means(lanes, [m["t_s"] for m in meas], meas), residual["scale"], act, hi, lo)
         obs, r, term, trunc, info = venv.step(act)
         live = ~done
         ret[live] += r[live]
@@ -202,7 +206,7 @@ def train(config: str | Path, total_timesteps: int | None = None, seed: int = 0,
     if residual is not None:
         import shutil
 
-        shutil.copy(residual["path"], run / residual["path"].name)  # the run keeps the schedule it learnt on
+        shutil.copy(residual["path"], run / residual["path"].name)  # the run keeps the plan it learnt on
     torch.set_num_threads(1)
     venv = make_venv(env_id, n_envs, env_kwargs, residual)
     venv.seed(seed * n_envs)  # lane i: seed * n_envs + i (SB3's make_vec_env convention, disjoint per seed)
