@@ -1,7 +1,8 @@
 """``npc``: a numerical predictor-corrector for the reel (rate mode), the aerocapture guidance
 engineer's closed-loop baseline.
 
-At each decision (every ``decision_dt_s``, 20 s by default) the **predictor** flies the fast 2-D
+At each decision (every ``decision_dt_s``, 20 s by default, from ``first_decision_s``: before it
+the reel flies the base schedule alone) the **predictor** flies the fast 2-D
 dumbbell (:class:`tether_env.physics.dumbbell.DumbbellModel`, RK4 at ``pred_dt_s``) from the
 current estimated state to the end of the drag pulse with the reel command ``base(t) + u``: the
 open-loop-optimized schedule (``configs/policies/open_loop_optimized.yaml``) plus a constant bias
@@ -87,7 +88,11 @@ class NPC(Policy):
                  n_grid: int = 5, n_refine: int = 2, pred_dt_s: float = 0.4, exit_altitude_km: float = 140.0,
                  horizon_s: float = 700.0, bias_range_m_s: float = 8.0, base_schedule=None,
                  limiter_fraction: float = 0.85, limiter_gain_m_s: float = 100.0, n_elements: int = 10,
-                 tension_calibration_tau_s: float = 0.0, sensing_altitude_km: float = 110.0):
+                 tension_calibration_tau_s: float = 0.0, sensing_altitude_km: float = 110.0,
+                 first_decision_s: float = 0.0):
+        if not (math.isfinite(first_decision_s) and first_decision_s >= 0.0):
+            raise ValueError(f"first_decision_s: {first_decision_s!r} must be a finite number >= 0")
+        self.first_decision = float(first_decision_s)
         self.n_elements = int(n_elements)
         self.cal_tau = float(tension_calibration_tau_s)
         self.sense_alt = float(sensing_altitude_km) * 1e3
@@ -114,7 +119,8 @@ class NPC(Policy):
     #: the keys a parameter file may set (the constructor's keywords; base_schedule a schedule file)
     FILE_KEYS = ("decision_dt_s", "e_target", "tension_margin", "n_grid", "n_refine", "pred_dt_s",
                  "exit_altitude_km", "horizon_s", "bias_range_m_s", "base_schedule", "limiter_fraction",
-                 "limiter_gain_m_s", "n_elements", "tension_calibration_tau_s", "sensing_altitude_km")
+                 "limiter_gain_m_s", "n_elements", "tension_calibration_tau_s", "sensing_altitude_km",
+                 "first_decision_s")
 
     @classmethod
     def from_file(cls, path) -> NPC:
@@ -143,7 +149,10 @@ class NPC(Policy):
                 if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                     raise ValueError(f"{path}: {key} must be a finite number, got {value!r}")
                 kw[key] = float(value)
-        pol = cls(**kw)
+        try:
+            pol = cls(**kw)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
         pol.name = f"npc:{path.name}"
         return pol
 
@@ -167,7 +176,7 @@ class NPC(Policy):
         self.t = 0.0
         self.cmd = 0.0
         self.bias = 0.0
-        self.next_decision = 0.0
+        self.next_decision = self.first_decision
         self.last_e = None
         self._thermal = bool(scn.thermal.enabled)
         self.k_tension = 1.0  # measured load-cell tension / the on-board dumbbell's (filtered)

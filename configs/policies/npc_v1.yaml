@@ -1,21 +1,32 @@
 # The numerical predictor-corrector (agents/npc.py) for benchmark v1 (control_benchmark_v1):
 #   python -m agents.evaluate --policy npc:configs/policies/npc_v1.yaml --scenario control_benchmark_v1 ...
 # Each parameter with its reason. Chosen on training seeds 0-39 (nominal; never evaluation seeds),
-# within the working limits: this file 20/40; passive 22/40, the v1 single schedule 24/40. Tried:
+# within the working limits: this file 26/40 (20/40 before first_decision_s and decision_dt_s 40,
+# below); passive 22/40, the v1 single schedule 24/40. Tried:
 # v0's parameters on the v1 schedule (e_target 0.97, no calibration) 17/40 (it over-brakes: e ~0.94,
 # and the tether goes over its limit); e_target 0.99 19/40; 0.99 with margin and limiter at 0.8 of
 # the working limit 14/40; this file with a 4 m/s bias range 16/40; on seeds 0-19, a 20 m/s bias
-# range 10/20 and sensing from 140 km 13/20 (against 14/20 for v0's parameters). The predictor-
-# corrector stays below passive: its failures are tension (over_limits), the dumbbell predictor
-# missing the lumped tether's peaks (agents/npc.py, issue notes).
+# range 10/20 and sensing from 140 km 13/20 (against 14/20 for v0's parameters). With corrections
+# every 20 s from t = 0 it stayed below passive; its failures are tension (over_limits), the
+# dumbbell predictor missing the lumped tether's peaks (agents/npc.py, issue notes).
 
 # The open-loop schedule the corrector biases: v1's best single schedule (agents.single_schedule),
 # the best any schedule that senses nothing does over the dispersions (hold to 150 s, ramp to a
 # 25 m/s pay-out by 200 s, hold); the corrector only adds what the estimated density asks for.
 base_schedule: configs/policies/open_loop_v1.yaml
-# A correction every 20 s: the drag pulse lasts ~150 s (180-330 s), so 7-8 corrections through it;
-# 10 s was not better (13/20) and costs twice the predictions.
-decision_dt_s: 20.0
+# The first correction at 150 s, when the base schedule's reel starts to move: before it the reel
+# holds, and the density estimate (from 110 km down) has barely started, so earlier predictions only
+# re-fly the prior. Decisions before 150 s were 36 % of the predictions and the longest ones (the
+# whole pass ahead); with them 20/40 at 0.73 CPU-s an episode, without them 20/40 at 0.45 s (training
+# seeds 0-39, 2 busy cores, the episode's own physics included).
+first_decision_s: 150.0
+# A correction every 40 s from then on: 150, 190, ..., 4-5 corrections through the drag pulse
+# (~180-330 s). On training seeds 0-39 with the first at 150 s: every 20 s 20/40, 30 s 18/40, 40 s
+# 26/40 (0.35 CPU-s an episode, 70 predictions), 50 s 24/40, 60 s 23/40; 40 s with a 3-point grid
+# 25/40. The spread (18-26) is that of 40 seeds (+-3); fewer corrections do not lose the pass, and
+# each costs a fifth of the episode's physics. Before this file set a first decision, every 20 s
+# from t = 0 (20/40), 10 s (13/20).
+decision_dt_s: 40.0
 # Bias range: +-8 m/s on top of the base schedule (v1's reel reaches 50 m/s): 20 m/s lost 4 of 20
 # seeds to tension, 4 m/s 4 of 40 to too little correction.
 bias_range_m_s: 8.0

@@ -296,6 +296,9 @@ def test_npc_parameter_file_is_read_and_checked(tmp_path):
     bad.write_text("n_grid: 0\n")
     with pytest.raises(ValueError, match="n_grid must be a positive integer"):
         make_policy(f"npc:{bad}")
+    bad.write_text("first_decision_s: -1\n")
+    with pytest.raises(ValueError, match=r"bad.yaml: first_decision_s: -1.0 must be a finite number >= 0"):
+        make_policy(f"npc:{bad}")
     bad.write_text("base_schedule: nowhere.yaml\n")
     with pytest.raises(ValueError, match="base_schedule 'nowhere.yaml'"):
         make_policy(f"npc:{bad}")
