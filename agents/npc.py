@@ -41,6 +41,7 @@ cost), and a decision costs ~9 predictions.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -89,10 +90,20 @@ class NPC(Policy):
                  horizon_s: float = 700.0, bias_range_m_s: float = 8.0, base_schedule=None,
                  limiter_fraction: float = 0.85, limiter_gain_m_s: float = 100.0, n_elements: int = 10,
                  tension_calibration_tau_s: float = 0.0, sensing_altitude_km: float = 110.0,
-                 first_decision_s: float = 0.0):
+                 first_decision_s: float = 0.0, base_selection=None):
         if not (math.isfinite(first_decision_s) and first_decision_s >= 0.0):
             raise ValueError(f"first_decision_s: {first_decision_s!r} must be a finite number >= 0")
         self.first_decision = float(first_decision_s)
+        # base_selection: a DragScheduled whose table picks the base schedule at its sensing time
+        # (the reel holds before); the corrector then biases the picked member
+        self.selection = base_selection
+        if base_selection is not None:
+            if base_schedule is not None:
+                raise ValueError("base_schedule and base_selection: give one base, not both")
+            if self.first_decision < base_selection.sense_t:
+                raise ValueError(f"first_decision_s: {first_decision_s!r} must be >= the base selection's "
+                                 f"sense_time_s ({base_selection.sense_t}): the base is not known before")
+            base_schedule = Schedule("time_s", "rate_m_s", [[0.0, 0.0], [1.0, 0.0]])
         self.n_elements = int(n_elements)
         self.cal_tau = float(tension_calibration_tau_s)
         self.sense_alt = float(sensing_altitude_km) * 1e3
@@ -120,7 +131,7 @@ class NPC(Policy):
     FILE_KEYS = ("decision_dt_s", "e_target", "tension_margin", "n_grid", "n_refine", "pred_dt_s",
                  "exit_altitude_km", "horizon_s", "bias_range_m_s", "base_schedule", "limiter_fraction",
                  "limiter_gain_m_s", "n_elements", "tension_calibration_tau_s", "sensing_altitude_km",
-                 "first_decision_s")
+                 "first_decision_s", "base_selection")
 
     @classmethod
     def from_file(cls, path) -> NPC:
@@ -141,6 +152,14 @@ class NPC(Policy):
                 if found is None:
                     raise ValueError(f"{path}: base_schedule {value!r}: no such schedule file")
                 kw[key] = Schedule.from_file(found)
+            elif key == "base_selection":
+                from .scheduled import DragScheduled
+
+                cand = [path.parent / str(value), ROOT / str(value)]
+                found = next((c for c in cand if c.is_file()), None)
+                if found is None:
+                    raise ValueError(f"{path}: base_selection {value!r}: no such drag-scheduled file")
+                kw[key] = DragScheduled.from_file(found)
             elif key in ("n_grid", "n_refine", "n_elements"):
                 if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                     raise ValueError(f"{path}: {key} must be a positive integer, got {value!r}")
@@ -181,6 +200,11 @@ class NPC(Policy):
         self._thermal = bool(scn.thermal.enabled)
         self.k_tension = 1.0  # measured load-cell tension / the on-board dumbbell's (filtered)
         self._t_last = 0.0
+        self._sel = None
+        if self.selection is not None:
+            self.base_t, self.base_v = np.array([0.0, 1.0]), np.zeros(2)  # the reel holds until the pick
+            self._sel = copy.deepcopy(self.selection)
+            self._sel.reset(scenario)
 
     def _set_scale(self, model: DumbbellModel, s: float) -> None:
         model.atm = model.atm._replace(density_scale=float(s))
@@ -319,8 +343,20 @@ class NPC(Policy):
         return best_u
 
     # --- the policy ----------------------------------------------------------------------------
+    def _select_base(self, m: dict) -> None:
+        """Feed the base selection its measurements; at its pick, fly the picked member as the base."""
+        sel = self._sel
+        had = sel.member
+        sel.command(m)  # its reading and pick (its own limiter's command is not used)
+        if sel.member >= 0 and had < 0:
+            pts = sel.family[sel.member]
+            self.base_t = np.ascontiguousarray(pts[:, 0], dtype=float)
+            self.base_v = np.ascontiguousarray(pts[:, 1], dtype=float)
+
     def command(self, m: dict) -> float:
         t = m["t_s"]
+        if self._sel is not None:
+            self._select_base(m)
         e_before = _cm_energy(self.mu, self.y)
         self._propagate_observer(t)
         if t > 0.0:

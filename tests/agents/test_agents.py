@@ -462,3 +462,38 @@ def test_npc_compiled_predictor_equals_the_python_loop():
     assert len(seen) > 50
     for a, b in seen:
         assert a == b or (math.isinf(a[0]) and math.isinf(b[0]))
+
+
+def test_npc_on_the_drag_scheduled_plan_biases_the_member_the_table_picks(tmp_path):
+    """``base_selection``: the reel holds until the table's sensing time, then the corrector's base is
+    the member a DragScheduled fed the same measurements picks; a file giving both bases, or a first
+    decision before the pick, is refused naming the key."""
+    from agents.scheduled import DragScheduled
+
+    pol = make_policy("npc:configs/policies/npc_scheduled_v1.yaml")
+    ref = DragScheduled.from_file("configs/policies/scheduled_v1.yaml")
+    env = TetherAerocaptureEnv(scenario="control_benchmark_v1", dispersions="nominal", ctrl_dt_s=10.0)
+    env.reset(seed=3)
+    pol.reset(env.unwrapped.cfg.scenario)
+    ref.reset(env.unwrapped.cfg.scenario)
+    for _ in range(17):  # to t = 160 s
+        m = env.unwrapped.measurements()
+        c = pol.command(m)
+        ref.command(m)
+        if m["t_s"] < 150.0:
+            assert c == 0.0 and pol.bias == 0.0 and pol.n_predictions == 0
+        env.step(env.unwrapped.command_to_action(c))
+    assert ref.member >= 0 and pol._sel.member == ref.member
+    pts = ref.family[ref.member]
+    assert np.array_equal(pol.base_t, pts[:, 0]) and np.array_equal(pol.base_v, pts[:, 1])
+    assert pol.n_predictions > 0  # the corrector has started
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("base_selection: configs/policies/scheduled_v1.yaml\nbase_schedule: configs/policies/open_loop_v1.yaml\n")
+    with pytest.raises(ValueError, match="bad.yaml: base_schedule and base_selection"):
+        make_policy(f"npc:{bad}")
+    bad.write_text("base_selection: configs/policies/scheduled_v1.yaml\nfirst_decision_s: 100\n")
+    with pytest.raises(ValueError, match="first_decision_s: 100.0 must be >= the base selection's sense_time_s"):
+        make_policy(f"npc:{bad}")
+    bad.write_text("base_selection: nowhere.yaml\n")
+    with pytest.raises(ValueError, match="base_selection 'nowhere.yaml'"):
+        make_policy(f"npc:{bad}")
