@@ -2,11 +2,17 @@
 fitted on training seeds.
 
     python -m agents.fit_scheduled --train-seeds 60 [--study STUDY.json] --out configs/policies/scheduled_v1.yaml
+    python -m agents.fit_scheduled --train-seeds 60 --study configs/policies/scheduled_v1_study.json \
+        --optima-budget 93 --study-out configs/policies/scheduled_v2_study.json --out configs/policies/scheduled_v2.yaml
 
 It flies the family (:func:`family_members`) on every training seed as lanes of the vector
 environment, reads each seed's energy lost at the sensing time under the common prefix, and picks,
 for each reading, the member flown within limits on the most nearby training seeds (a Gaussian kernel
-in ln energy lost, its bandwidth by leave-one-out). Kept apart from the policy so that the registry
+in ln energy lost, its bandwidth by leave-one-out). With ``--optima-budget N`` the family grows by
+one member per training seed: that seed's best late-acting schedule with its draw known
+(:func:`optimum_members`, N episodes each), flown on every training seed like the others
+(:func:`extend_study`); the table then picks among hand-made and per-seed-optimal members alike.
+Kept apart from the policy so that the registry
 (policy) does not import the ceiling's flyer (the fit).
 """
 
@@ -62,6 +68,92 @@ def study(seeds: list[int], family, sense_time_s: float, scenario: str = "contro
         violation[i] = [r["violation"] for r in res]
     return {"seeds": [int(s) for s in seeds], "family": [[list(p) for p in m] for m in family], "energy_lost_J_kg": lost.tolist(),
             "feasible": feasible.tolist(), "violation": violation.tolist()}
+
+
+#: margins scaled so that each is 1 at a comfortable distance from its limit (tension 5 % below the
+#: working limit, apoapsis 30 % below the band's top, temperature 3 % below its limit)
+MARGIN_SCALES = {"margin_tension": 0.05, "margin_apoapsis": 0.3, "margin_temperature": 0.03}
+
+
+def robust_score(r: dict) -> float:
+    """What the per-seed optimum minimises: the violation where a schedule is not within limits, else
+    minus its smallest scaled margin (so among feasible schedules the one furthest from every limit
+    wins: the one most likely to fly a neighbouring draw too)."""
+    if not r["feasible"]:
+        return float(r["violation"])
+    return -min(float(r[k] or 0.0) / v for k, v in MARGIN_SCALES.items())
+
+
+def optimum_members(seeds: list[int], sense_time_s: float, budget: int = 96, scenario: str = "control_benchmark_v1",
+                    dispersions: str = "nominal", progress: bool = True) -> list[dict]:
+    """Per training seed, the best knot schedule with its draw known and the reel held until
+    ``sense_time_s`` (the knots up to it fixed at 0): CMA-ES (pycma, population 12) on
+    :func:`robust_score` from the best of the ceiling's structured starts, ``budget`` episodes per
+    seed. The seeds' searches run in lockstep, every generation of all of them one vector-env batch
+    (lanes are independent, so this is what one search per seed gives); deterministic."""
+    import cma
+    from tqdm import tqdm
+
+    from .ceiling import KNOT_TIMES, POPSIZE, BatchFlyer, structured_starts
+
+    flyer = BatchFlyer(scenario, dispersions, "lumped")
+    vmax = flyer.cfg.command_range[1]
+    k = int(np.searchsorted(KNOT_TIMES, sense_time_s, side="right"))
+    starts = np.unique(structured_starts(vmax)[:, k:], axis=0)
+    seeds = [int(s) for s in seeds]
+    tried: list[list[tuple[np.ndarray, dict]]] = [[] for _ in seeds]
+
+    def fly(Zs: list[np.ndarray]) -> list[list[dict]]:
+        Z = np.concatenate(Zs)
+        X = np.zeros((len(Z), len(KNOT_TIMES)))
+        X[:, k:] = Z
+        lane_seeds = [s for s, z in zip(seeds, Zs, strict=True) for _ in range(len(z))]
+        res = []
+        for j in range(0, len(X), 240):  # batches of lanes
+            res += flyer.fly(X[j:j + 240], lane_seeds[j:j + 240])
+        out, at = [], 0
+        for i, z in enumerate(Zs):
+            out.append(res[at:at + len(z)])
+            tried[i].extend(zip(z, out[-1], strict=True))
+            at += len(z)
+        return out
+
+    fly([starts] * len(seeds))
+    es = []
+    for i, s in enumerate(seeds):
+        best = min(tried[i], key=lambda t: robust_score(t[1]))
+        es.append(cma.CMAEvolutionStrategy(best[0], 0.2, {"bounds": [-1.0, 1.0], "popsize": POPSIZE, "seed": s + 1,
+                                                          "verbose": -9, "tolx": 1e-4}))
+    n_gen = max(0, (budget - len(starts)) // POPSIZE)
+    for _ in tqdm(range(n_gen), desc="per-seed optima, generations", disable=not progress):
+        live = [i for i in range(len(seeds)) if not es[i].stop()]
+        if not live:
+            break
+        Zs = [np.asarray(es[i].ask()) for i in live]
+        for i, Z, res in zip(live, Zs, fly(Zs), strict=True):
+            es[i].tell(list(Z), [robust_score(r) for r in res])
+    out = []
+    for i, s in enumerate(seeds):
+        z, r = min(tried[i], key=lambda t: robust_score(t[1]))
+        knots = np.r_[np.zeros(k), z] * vmax
+        member = [[float(t), float(v)] for t, v in zip(KNOT_TIMES[k - 1:], knots[k - 1:], strict=True)]
+        out.append({"seed": s, "member": member, "feasible": bool(r["feasible"]), "score": robust_score(r),
+                    "episodes": len(tried[i])})
+    return out
+
+
+def extend_study(result: dict, members, scenario: str = "control_benchmark_v1", dispersions: str = "nominal",
+                 progress: bool = True) -> dict:
+    """``result`` (a :func:`study`) with ``members`` appended to its family and flown on its seeds."""
+    sense = min(m[0][0] for m in members)
+    new = study(result["seeds"], members, sense, scenario, dispersions, progress)
+    if not np.allclose(new["energy_lost_J_kg"], result["energy_lost_J_kg"], rtol=0, atol=1e-9):
+        raise ValueError("extend_study: the new members' flights read other energies than the study's (another sensing time?)")
+    out = dict(result)
+    out["family"] = result["family"] + new["family"]
+    out["feasible"] = [a + b for a, b in zip(result["feasible"], new["feasible"], strict=True)]
+    out["violation"] = [a + b for a, b in zip(result["violation"], new["violation"], strict=True)]
+    return out
 
 
 def _choose(x: float, xs: np.ndarray, F: np.ndarray, V: np.ndarray, h: float, skip: int = -1) -> int:
@@ -133,6 +225,10 @@ def main(argv=None) -> int:
     ap.add_argument("--train-seeds", type=int, default=60, help="training seeds 0..N-1 (default 60)")
     ap.add_argument("--sense-time-s", type=float, default=150.0)
     ap.add_argument("--study", type=Path, default=None, help="reuse (or write) the family study JSON here")
+    ap.add_argument("--optima-budget", type=int, default=0,
+                    help="add each training seed's late-acting optimum to the family, N episodes per seed (0: no)")
+    ap.add_argument("--study-out", type=Path, default=None,
+                    help="write the (extended) study here (default: --study when it is written fresh)")
     ap.add_argument("--out", type=Path, required=True, help="the policy file to write (YAML)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
@@ -141,14 +237,31 @@ def main(argv=None) -> int:
         ap.error(f"--train-seeds: {args.train_seeds} must be >= 5")
     if not (math.isfinite(args.sense_time_s) and 0.0 < args.sense_time_s <= 150.0):
         ap.error(f"--sense-time-s: {args.sense_time_s} must lie in (0, 150] (the family's first t_on)")
+    if args.optima_budget < 0:
+        ap.error(f"--optima-budget: {args.optima_budget} must be >= 0")
     t0 = time.perf_counter()
+    seeds = list(range(args.train_seeds))
     if args.study is not None and args.study.is_file():
         result = json.loads(args.study.read_text())
+        if result["seeds"][:len(seeds)] != seeds:
+            ap.error(f"--study {args.study}: its seeds {result['seeds'][0]}..{result['seeds'][-1]} do not start with "
+                     f"the training seeds 0..{args.train_seeds - 1}")
+        n = len(seeds)
+        result = {**result, "seeds": seeds, "energy_lost_J_kg": result["energy_lost_J_kg"][:n],
+                  "feasible": result["feasible"][:n], "violation": result["violation"][:n]}
     else:
-        result = study(list(range(args.train_seeds)), family_members(), args.sense_time_s, args.scenario,
+        result = study(seeds, family_members(), args.sense_time_s, args.scenario,
                        args.dispersions, progress=not args.no_progress)
-        if args.study is not None:
+        if args.study is not None and args.study_out is None:
             args.study.write_text(json.dumps(result))
+    if args.optima_budget:
+        optima = optimum_members(seeds, args.sense_time_s, args.optima_budget, args.scenario, args.dispersions,
+                                 progress=not args.no_progress)
+        result = extend_study(result, [o["member"] for o in optima], args.scenario, args.dispersions,
+                              progress=not args.no_progress)
+        result["optima"] = optima
+    if args.study_out is not None:
+        args.study_out.write_text(json.dumps(result))
     fitted = fit(result)
     write_yaml(args.out, fitted, result, args.sense_time_s, argv, time.perf_counter() - t0)
     print(json.dumps({k: v for k, v in fitted.items() if k != "table"}, indent=1))

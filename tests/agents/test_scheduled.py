@@ -96,3 +96,29 @@ def test_the_shipped_table_is_the_fit_of_its_stored_study():
     assert np.allclose(shipped.table, np.round(np.asarray(fitted["table"], dtype=float), 5), rtol=0, atol=0)
     assert [p.tolist() for p in shipped.family] == result["family"]
     assert fitted["loo_best"] == 43 and fitted["n"] == 60
+
+
+def test_robust_score_orders_infeasible_above_feasible_and_feasible_by_smallest_margin():
+    from agents.fit_scheduled import MARGIN_SCALES, robust_score
+
+    bad = {"feasible": False, "violation": 0.02}
+    near = {"feasible": True, "violation": 0.0, "margin_tension": 0.01, "margin_apoapsis": 0.6, "margin_temperature": 0.05}
+    far = {**near, "margin_tension": 0.04}
+    assert robust_score(bad) == 0.02
+    assert robust_score(near) == -0.01 / MARGIN_SCALES["margin_tension"]
+    assert robust_score(far) < robust_score(near) < 0.0 < robust_score(bad)
+
+
+def test_a_per_seed_late_optimum_holds_until_the_sensing_time_and_flies_as_a_family_member():
+    """optimum_members: the member starts at (sense time, 0 m/s), so DragScheduled accepts it, and
+    flown back through the study (extend_study) it is what the search found on its own seed."""
+    from agents.fit_scheduled import extend_study, optimum_members, study
+
+    opt = optimum_members([3], 150.0, budget=21, progress=False)[0]  # the structured starts only
+    assert opt["member"][0] == [150.0, 0.0] and opt["episodes"] == 21
+    DragScheduled([opt["member"]], [[0.0, 0]], sense_time_s=150.0)
+    base = study([3, 4], [[[150.0, 0.0], [200.0, 25.0]]], 150.0, progress=False)
+    ext = extend_study(base, [opt["member"]], progress=False)
+    assert len(ext["family"]) == 2 and ext["family"][1] == opt["member"]
+    assert ext["feasible"][0][1] == opt["feasible"]
+    assert ext["feasible"][0][0] == base["feasible"][0][0]
