@@ -213,6 +213,43 @@ def write_yaml(path: Path, fitted: dict, result: dict, sense_time_s: float, argv
     path.write_text("\n".join(head) + "\n" + yaml.safe_dump(body, sort_keys=False, default_flow_style=None))
 
 
+def best_member(result: dict) -> tuple[int, int]:
+    """(index, training seeds within limits) of the family member that flies the most training seeds
+    of a study (the first such member on ties)."""
+    counts = np.asarray(result["feasible"], dtype=int).sum(axis=0)
+    j = int(np.argmax(counts))
+    return j, int(counts[j])
+
+
+def write_best_member(path: Path, result: dict, argv: list[str]) -> None:
+    """:func:`best_member` as a rate schedule file (``schedule:<file>``): the reel holds until the
+    member's first point, then follows it."""
+    import shlex
+
+    j, k = best_member(result)
+    pts = result["family"][j]
+    n = len(result["seeds"])
+    first_optimum = len(result["family"]) - len(result.get("optima", []))
+    src = (f"the late-acting optimum of training seed {result['optima'][j - first_optimum]['seed']}"
+           if j >= first_optimum else "a hand-made member")
+    head = [
+        "# The best single open-loop schedule of a drag-scheduled study (agents/fit_scheduled.py): of its "
+        f"{len(result['family'])} members,",
+        f"# the one flown within limits on the most training seeds: {k}/{n} (seeds {result['seeds'][0]}..{result['seeds'][-1]},"
+        " never evaluation seeds);",
+        f"# member {j}, {src}.",
+        "# Regenerate: python -m agents.fit_scheduled " + shlex.join(argv),
+        "versus: time_s",
+        "command: rate_m_s",
+        "points:",
+    ]
+    t0 = pts[0][0]
+    body = [f"  - [{float(t)!r}, 0.0]" for t in np.arange(0.0, t0, 50.0)]
+    body += [f"  - [{float(t)!r}, {float(v)!r}]" for t, v in pts]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(head + body) + "\n")
+
+
 def main(argv=None) -> int:
     import argparse
     import json
@@ -229,7 +266,10 @@ def main(argv=None) -> int:
                     help="add each training seed's late-acting optimum to the family, N episodes per seed (0: no)")
     ap.add_argument("--study-out", type=Path, default=None,
                     help="write the (extended) study here (default: --study when it is written fresh)")
-    ap.add_argument("--out", type=Path, required=True, help="the policy file to write (YAML)")
+    ap.add_argument("--best-member-out", type=Path, default=None,
+                    help="also write the family member flown within limits on the most training seeds, as an "
+                         "open-loop schedule (schedule:<file>)")
+    ap.add_argument("--out", type=Path, default=None, help="the policy file to write (YAML)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -237,6 +277,8 @@ def main(argv=None) -> int:
         ap.error(f"--train-seeds: {args.train_seeds} must be >= 5")
     if not (math.isfinite(args.sense_time_s) and 0.0 < args.sense_time_s <= 150.0):
         ap.error(f"--sense-time-s: {args.sense_time_s} must lie in (0, 150] (the family's first t_on)")
+    if args.out is None and args.best_member_out is None:
+        ap.error("give --out (the policy's table) and/or --best-member-out (the best single member)")
     if args.optima_budget < 0:
         ap.error(f"--optima-budget: {args.optima_budget} must be >= 0")
     t0 = time.perf_counter()
@@ -263,9 +305,14 @@ def main(argv=None) -> int:
     if args.study_out is not None:
         args.study_out.write_text(json.dumps(result))
     fitted = fit(result)
-    write_yaml(args.out, fitted, result, args.sense_time_s, argv, time.perf_counter() - t0)
+    if args.best_member_out is not None:
+        write_best_member(args.best_member_out, result, argv)
     print(json.dumps({k: v for k, v in fitted.items() if k != "table"}, indent=1))
-    print(f"wrote {args.out}")
+    if args.out is not None:
+        write_yaml(args.out, fitted, result, args.sense_time_s, argv, time.perf_counter() - t0)
+        print(f"wrote {args.out}")
+    if args.best_member_out is not None:
+        print(f"wrote {args.best_member_out}")
     return 0
 
 

@@ -122,3 +122,26 @@ def test_a_per_seed_late_optimum_holds_until_the_sensing_time_and_flies_as_a_fam
     assert len(ext["family"]) == 2 and ext["family"][1] == opt["member"]
     assert ext["feasible"][0][1] == opt["feasible"]
     assert ext["feasible"][0][0] == base["feasible"][0][0]
+
+
+def test_the_shipped_late_optimum_schedule_is_the_best_member_of_its_stored_study(tmp_path):
+    """configs/policies/open_loop_v1_late_optimum.yaml is the member of the stored optima study flown
+    within limits on the most training seeds, written as a schedule that holds until its first point."""
+    import json
+
+    from agents.common import ROOT
+    from agents.fit_scheduled import best_member, write_best_member
+    from tether_env.policies import Schedule
+
+    result = json.loads((ROOT / "configs/policies/scheduled_optima_study.json").read_text())
+    j, k = best_member(result)
+    F = np.asarray(result["feasible"])
+    assert k == F[:, j].sum() == F.sum(axis=0).max() == 42 and F.any(axis=1).sum() == 51
+    assert len(result["optima"]) == 60 and j >= 60  # an optimum, not a hand-made member
+    shipped = Schedule.from_file(ROOT / "configs/policies/open_loop_v1_late_optimum.yaml")
+    pts = np.asarray(result["family"][j])
+    assert np.array_equal(shipped.x[-len(pts):], pts[:, 0]) and np.array_equal(shipped.values[-len(pts):], pts[:, 1])
+    assert np.all(shipped.values[:-len(pts)] == 0.0)
+    write_best_member(tmp_path / "b.yaml", result, ["--x"])
+    again = Schedule.from_file(tmp_path / "b.yaml")
+    assert np.array_equal(again.x, shipped.x) and np.array_equal(again.values, shipped.values)
