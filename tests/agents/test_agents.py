@@ -185,7 +185,8 @@ def test_config_rejects_unknown_keys(tmp_path):
 @pytest.mark.parametrize("name, scenario", [("ppo_rate_lumped", "control_benchmark"),
                                             ("ppo_tension_lumped", "control_benchmark"),
                                             ("ppo_rate_residual_v1_lagrangian", "control_benchmark_v1"),
-                                            ("ppo_rate_residual_v1_lagrangian_stack4", "control_benchmark_v1")])
+                                            ("ppo_rate_residual_v1_lagrangian_stack4", "control_benchmark_v1"),
+                                            ("ppo_tension_v1_lagrangian_stack4", "control_benchmark_v1")])
 def test_shipped_agent_loads_and_evaluates(name, scenario):
     shipped = PRETRAINED / name
     if not (shipped / "config.yaml").exists():
