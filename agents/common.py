@@ -1,10 +1,12 @@
-"""What every agent module shares: the shipped files' paths and the command range. Imports nothing
-from ``agents`` (the bottom of the package: ``common`` <- ``residual`` <- ``policies``, ``npc`` <-
-``registry`` <- ``evaluate``, ``train``, ``ceiling``; no cycle)."""
+"""What every agent module shares: the shipped files' paths, the command range, a plan's mean over a
+control step. Imports nothing from ``agents`` (the bottom of the package: ``common`` <- ``scheduled``
+<- ``residual`` <- ``policies``, ``npc`` <- ``registry`` <- ``evaluate``, ``train``, ``ceiling``; no cycle)."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+import numpy as np
 
 from tether_env.physics import deployer as dep
 from tether_env.physics.registry import ENV_KINDS
@@ -24,6 +26,14 @@ PRETRAINED = Path(__file__).resolve().parent / "pretrained"
 def model_choices() -> tuple[str, ...]:
     """The ``--model`` choices: the kinds the environment flies (tether_env.physics.registry)."""
     return tuple(ENV_KINDS)
+
+
+def plan_mean(x, values, t0, dt: float, n: int = 21, left=None):
+    """The mean over [t0, t0 + dt] (``n`` samples) of the piecewise-linear plan through (``x``,
+    ``values``), held outside its points (``left``: the value before the first point, default its
+    own): what a control step of ``dt`` holds of a schedule. ``t0`` may be an array."""
+    ts = np.asarray(t0, dtype=float)[..., None] + np.linspace(0.0, dt, n)
+    return np.interp(ts, x, values, left=left).mean(axis=-1)
 
 
 def command_range(scenario, mode: str) -> tuple[float, float]:

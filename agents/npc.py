@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import copy
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -142,24 +143,23 @@ class NPC(Policy):
         from .common import ROOT, read_parameter_file
 
         path, raw = read_parameter_file(path, "npc", f"NPC parameters ({', '.join(cls.FILE_KEYS)})")
+
+        def find(key: str, value, what: str) -> Path:  # beside the parameter file, else from the root
+            found = next((c for c in (path.parent / str(value), ROOT / str(value)) if c.is_file()), None)
+            if found is None:
+                raise ValueError(f"{path}: {key} {value!r}: no such {what} file")
+            return found
+
         kw = {}
         for key, value in raw.items():
             if key not in cls.FILE_KEYS:
                 raise ValueError(f"{path}: unknown NPC parameter {key!r}; allowed: {', '.join(cls.FILE_KEYS)}")
             if key == "base_schedule":
-                cand = [path.parent / str(value), ROOT / str(value)]
-                found = next((c for c in cand if c.is_file()), None)
-                if found is None:
-                    raise ValueError(f"{path}: base_schedule {value!r}: no such schedule file")
-                kw[key] = Schedule.from_file(found)
+                kw[key] = Schedule.from_file(find(key, value, "schedule"))
             elif key == "base_selection":
                 from .scheduled import DragScheduled
 
-                cand = [path.parent / str(value), ROOT / str(value)]
-                found = next((c for c in cand if c.is_file()), None)
-                if found is None:
-                    raise ValueError(f"{path}: base_selection {value!r}: no such drag-scheduled file")
-                kw[key] = DragScheduled.from_file(found)
+                kw[key] = DragScheduled.from_file(find(key, value, "drag-scheduled"))
             elif key in ("n_grid", "n_refine", "n_elements"):
                 if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                     raise ValueError(f"{path}: {key} must be a positive integer, got {value!r}")

@@ -23,9 +23,10 @@ from pathlib import Path
 import numpy as np
 
 from tether_env.envs.core import command_to_action_value
-from tether_env.policies import Schedule, from_spec
+from tether_env.policies import Schedule
 
-from .common import ROOT
+from .common import ROOT, plan_mean
+from .scheduled import DragScheduled
 
 #: the base kinds a config may name with ``residual_policy`` (a plan to add a residual to)
 POLICY_BASES = ("scheduled:",)
@@ -33,8 +34,7 @@ POLICY_BASES = ("scheduled:",)
 
 def schedule_mean(schedule: Schedule, t0, dt: float, n: int = 21) -> np.ndarray:
     """The schedule's mean command over [t0, t0 + dt] (what a control step of dt holds), for an array t0."""
-    ts = np.asarray(t0, dtype=float)[..., None] + np.linspace(0.0, dt, n)
-    return np.interp(ts, schedule.x, schedule.values).mean(axis=-1)
+    return plan_mean(schedule.x, schedule.values, t0, dt, n)
 
 
 def base_to_action(base_cmd, scale: float, residual, hi: float, lo: float) -> np.ndarray:
@@ -43,12 +43,6 @@ def base_to_action(base_cmd, scale: float, residual, hi: float, lo: float) -> np
     r = np.clip(np.asarray(residual, dtype=float).reshape(-1), -1.0, 1.0)
     cmd = np.asarray(base_cmd, dtype=float).reshape(-1) + scale * hi * r
     return command_to_action_value(cmd, lo, hi).reshape(-1, 1).astype(np.float32)
-
-
-def residual_to_action(schedule: Schedule, scale: float, t_s, residual, ctrl_dt: float, lo: float, hi: float):
-    """Env actions (n, 1) for residual actions in [-1, 1] on a schedule: the schedule's mean command
-    over the step plus ``scale * hi * residual`` (:func:`base_to_action`)."""
-    return base_to_action(schedule_mean(schedule, t_s, ctrl_dt), scale, residual, hi, lo)
 
 
 class ResidualBase:
@@ -83,11 +77,22 @@ class ResidualBase:
             out[j] = pol.rate_mean(float(t[j]), self.ctrl_dt)
         return out
 
+    def means_of_batch(self, batch, lanes) -> np.ndarray:
+        """:meth:`means` for ``lanes`` of a vector environment's batch
+        (:class:`tether_env.envs.core.Batch`) at its current step: the time from the lanes' step
+        counters (as :func:`tether_env.envs.core.measurements` reads it), the measurement dicts
+        built only for a policy base."""
+        from tether_env.envs.core import measurements
+
+        lanes = np.asarray(lanes).reshape(-1)
+        if self.template is None:
+            return self.means(lanes, batch.k[lanes] * batch.cfg.ctrl_dt_s)
+        meas = [measurements(batch, int(i)) for i in lanes]
+        return self.means(lanes, [m["t_s"] for m in meas], meas)
+
 
 def _residual_vecenv_class():
     from stable_baselines3.common.vec_env import VecEnvWrapper
-
-    from tether_env.envs.core import measurements as lane_measurements
 
     class ResidualVecEnv(VecEnvWrapper):
         """The agent's action is a residual on a base plan (module docstring): the env gets ``mean of
@@ -110,9 +115,7 @@ def _residual_vecenv_class():
             return obs
 
         def step_async(self, actions):
-            b = self.venv.venv.batch
-            meas = [lane_measurements(b, int(i)) for i in self._all]
-            base = self.base.means(self._all, [m["t_s"] for m in meas], meas)
+            base = self.base.means_of_batch(self.venv.venv.batch, self._all)
             self.venv.step_async(base_to_action(base, self.scale, actions, self.hi, self.lo))
 
         def step_wait(self):
@@ -125,7 +128,7 @@ def _residual_vecenv_class():
 
 
 def __getattr__(name):  # stable-baselines3 is optional: the wrapper class is built on first use
-    if name in ("ResidualVecEnv", "ResidualScheduleVecEnv"):  # the second: its name before policy bases
+    if name == "ResidualVecEnv":
         return _residual_vecenv_class()
     raise AttributeError(name)
 
@@ -154,9 +157,12 @@ def load_residual(hp: dict, base_dir: Path | None = None) -> dict | None:
     text = str(spec).strip()
     if not text.startswith(POLICY_BASES):
         raise ValueError(f"residual_policy: {text!r}; expected one of {', '.join(b + '<file.yaml>' for b in POLICY_BASES)}")
-    kind, _, arg = text.partition(":")
+    arg = text.partition(":")[2]
+    if not arg.strip():
+        raise ValueError(f"residual_policy: {text!r} names no file")
     p = _resolve(arg, base_dir)
-    pol = from_spec(f"{kind}:{p}")
-    if pol.mode != "rate" or not hasattr(pol, "rate_mean"):
-        raise ValueError(f"residual_policy: {text!r} has no rate plan to add a residual to")
+    try:
+        pol = DragScheduled.from_file(p)
+    except ValueError as exc:
+        raise ValueError(f"residual_policy: {exc}") from None
     return {"policy": pol, "scale": scale, "path": p}

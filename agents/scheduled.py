@@ -37,7 +37,7 @@ import numpy as np
 
 from tether_env.policies import Policy
 
-from .common import command_range, read_parameter_file
+from .common import command_range, plan_mean, read_parameter_file
 
 FILE_KEYS = ("sense_time_s", "family", "table", "limiter_fraction", "limiter_gain_m_s")
 
@@ -122,13 +122,12 @@ class DragScheduled(Policy):
         return float(np.interp(t, pts[:, 0], pts[:, 1], left=0.0))
 
     def rate_mean(self, t0: float, dt: float, n: int = 21) -> float:
-        """The plan's mean command over [t0, t0 + dt] (``n`` samples, as
-        :func:`agents.residual.schedule_mean`): what a residual agent's control step adds to."""
+        """The plan's mean command over [t0, t0 + dt] (:func:`agents.common.plan_mean`, as a schedule's
+        in :func:`agents.residual.schedule_mean`): what a residual agent's control step adds to."""
         if self.member < 0:
             return 0.0
         pts = self.family[self.member]
-        ts = t0 + np.linspace(0.0, dt, n)
-        return float(np.interp(ts, pts[:, 0], pts[:, 1], left=0.0).mean())
+        return float(plan_mean(pts[:, 0], pts[:, 1], t0, dt, n, left=0.0))
 
     def command(self, m: dict) -> float:
         t = m["t_s"]

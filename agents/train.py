@@ -125,7 +125,6 @@ def evaluate_vec(model, obs_rms_env, env_id: str, env_kwargs: dict, seeds, resid
     """Fly the deterministic policy once on each seed (one lane per seed, native vector env; the
     last ``n_stack`` normalised observations stacked, as in training); returns success (captured) and
     within-limits (captured with zero cost) rates and the mean return."""
-    from tether_env.envs.core import measurements
     from tether_env.envs.vector import TetherAerocaptureVectorEnv
 
     seeds = list(seeds)
@@ -149,8 +148,7 @@ def evaluate_vec(model, obs_rms_env, env_id: str, env_kwargs: dict, seeds, resid
             o = push_frame(stack, o)
         act, _ = model.predict(o, deterministic=True)
         if residual is not None:  # finished lanes are stepped on (and ignored): their base reads on too
-            meas = [measurements(venv.batch, int(i)) for i in lanes]
-            act = base_to_action(base.means(lanes, [m["t_s"] for m in meas], meas), residual["scale"], act, hi, lo)
+            act = base_to_action(base.means_of_batch(venv.batch, lanes), residual["scale"], act, hi, lo)
         obs, r, term, trunc, info = venv.step(act)
         live = ~done
         ret[live] += r[live]

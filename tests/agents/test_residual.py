@@ -25,8 +25,12 @@ def test_bad_residual_set_ups_name_the_key():
         load_residual({"residual_schedule": "configs/policies/open_loop_v1.yaml", "residual_policy": SCHEDULED})
     with pytest.raises(ValueError, match="residual_policy: 'npc'"):
         load_residual({"residual_policy": "npc"})
-    with pytest.raises(ValueError, match="no_such.yaml"):
+    with pytest.raises(ValueError, match="residual_policy: .*no_such.yaml"):
         load_residual({"residual_policy": "scheduled:no_such.yaml"})
+    with pytest.raises(ValueError, match="residual_policy: .*open_loop_v1.yaml: unknown key 'versus'"):
+        load_residual({"residual_policy": "scheduled:configs/policies/open_loop_v1.yaml"})
+    with pytest.raises(ValueError, match="residual_policy: 'scheduled:' names no file"):
+        load_residual({"residual_policy": "scheduled:"})
     assert load_residual({}) is None
 
 
