@@ -115,6 +115,37 @@ def test_multirate_macro_step_closes_at_the_call_end_and_before_a_remesh():
     assert np.allclose(one[:ix["T"]], ref[:ix["T"]], rtol=0, atol=1e-3)  # positions, velocities
 
 
+
+def test_rk4_kernel_equals_full_state_rk4_through_splits_and_merges():
+    """The kernel's stage combinations run over the active entries only (the inactive beads and
+    elements have zero derivatives). That must leave every bit as classical RK4 over the whole state
+    gives it: a pass that pays out (splits) then reels in (merges), against RK4 written out in numpy
+    on :meth:`LumpedModel.rhs` with the kernel's own end stops and remeshing after each step."""
+    from tether_env.physics import deployer as dep
+
+    scn = load_scenario("control_benchmark_v1", {"model.kind": "lumped", "thermal.enabled": False})
+    model = lm.LumpedModel(scn)
+    ix = model._ix
+    dt = model.default_dt()
+    y = model.initial_state()
+    ref = y.copy()
+    counts = set()
+    for v, n_steps in ((V, 3000), (-V, 5000)):
+        model.set_command("rate", v)
+        for _ in range(n_steps // 500):
+            assert model.advance(y, 0.0, dt, 500)
+            for _ in range(500):
+                k1 = model.rhs(0.0, ref)
+                k2 = model.rhs(0.0, ref + 0.5 * dt * k1)
+                k3 = model.rhs(0.0, ref + 0.5 * dt * k2)
+                k4 = model.rhs(0.0, ref + dt * k3)
+                ref = ref + dt / 6.0 * ((k1 + 2.0 * k2 + 2.0 * k3) + k4)
+                ref[ix["L_d"]], ref[ix["v_reel"]] = dep.clamp(ref[ix["L_d"]], ref[ix["v_reel"]], model.dp)
+                lm.remesh(ref, model.p)
+            assert np.array_equal(y, ref)
+            counts.add(int(y[ix["N"]]))
+    assert max(counts) > int(model.initial_state()[ix["N"]]) and min(counts) < max(counts)  # split and merged
+
 def test_thermal_off_ignores_the_thermal_step():
     """With the thermal model off the multirate key changes nothing, bit for bit."""
     a = simulate("paper_calibrated", overrides={"model.kind": "lumped"}).summary
