@@ -61,12 +61,20 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
+# The batches (numba's OpenMP threading layer, GNU libgomp here) run beside the process pool: with
+# libgomp's default wait policy a thread that reaches a parallel region's barrier first spins for the
+# other, which a pool worker holds, so the three processes burn the 2 cores in spin-waits. PASSIVE
+# idle threads sleep: the v1 main job took 94 s wall and 186 CPU-s against 107 s and 215 CPU-s
+# (2026-12-18, 2 cores). Read when libgomp loads (the first parallel kernel call, after this); the
+# pool's workers inherit it; a value the user set stands.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from tether_env.dispersions import names as dispersion_names
-from tether_env.envs.aerocapture import EVAL_SEED_BASE, EVAL_SEEDS
+import numpy as np  # noqa: E402
 
-from .common import CEILING_DIR, model_choices
+from tether_env.dispersions import names as dispersion_names  # noqa: E402
+from tether_env.envs.aerocapture import EVAL_SEED_BASE, EVAL_SEEDS  # noqa: E402
+
+from .common import CEILING_DIR, model_choices  # noqa: E402
 
 N_TRAJECTORIES = 3  # example trajectories recorded per policy (the first seeds)
 MAX_LANES = 256  # lanes of one vector environment; more seeds fly as several batches in turn

@@ -1,8 +1,9 @@
 # The numerical predictor-corrector (agents/npc.py) for benchmark v1 (control_benchmark_v1):
 #   python -m agents.evaluate --policy npc:configs/policies/npc_v1.yaml --scenario control_benchmark_v1 ...
 # Each parameter with its reason. Chosen on training seeds 0-39 (nominal; never evaluation seeds),
-# within the working limits: this file 26/40 (20/40 before first_decision_s and decision_dt_s 40,
-# below); passive 22/40, the v1 single schedule 24/40. Tried:
+# within the working limits: this file 29/40 (26/40 on the open_loop_v1 base, 20/40 before
+# first_decision_s and decision_dt_s 40, below); passive 22/40, the v1 single schedule 24/40, the
+# late optimum alone (its base) 42/60 on seeds 0-59, where this file flies 41/60. Tried:
 # v0's parameters on the v1 schedule (e_target 0.97, no calibration) 17/40 (it over-brakes: e ~0.94,
 # and the tether goes over its limit); e_target 0.99 19/40; 0.99 with margin and limiter at 0.8 of
 # the working limit 14/40; this file with a 4 m/s bias range 16/40; on seeds 0-19, a 20 m/s bias
@@ -10,10 +11,13 @@
 # every 20 s from t = 0 it stayed below passive; its failures are tension (over_limits), the
 # dumbbell predictor missing the lumped tether's peaks (agents/npc.py, issue notes).
 
-# The open-loop schedule the corrector biases: v1's best single schedule (agents.single_schedule),
-# the best any schedule that senses nothing does over the dispersions (hold to 150 s, ramp to a
-# 25 m/s pay-out by 200 s, hold); the corrector only adds what the estimated density asks for.
-base_schedule: configs/policies/open_loop_v1.yaml
+# The open-loop schedule the corrector biases: the best single schedule known for v1, the late-acting
+# optimum of training seed 24 (open_loop_v1_late_optimum.yaml: hold to 150 s, 6-19 m/s through the
+# pulse, reel in after 400 s; 42/60 training seeds alone). On training seeds 0-59 this file flies 41/60
+# on it against 36/60 on open_loop_v1.yaml (the search's hold-ramp-hold schedule, 25 m/s from
+# 200 s, this file's base before 2026-12-18): 29/40 + 12/20 against 26/40 + 10/20. The corrector
+# only adds what the estimated density asks for.
+base_schedule: configs/policies/open_loop_v1_late_optimum.yaml
 # The first correction at 150 s, when the base schedule's reel starts to move: before it the reel
 # holds, and the density estimate (from 110 km down) has barely started, so earlier predictions only
 # re-fly the prior. Decisions before 150 s were 36 % of the predictions and the longest ones (the
@@ -44,10 +48,12 @@ limiter_gain_m_s: 100.0
 # predictions a decision, ~3 ms each).
 n_grid: 5
 n_refine: 2
-# The on-board dumbbell: RK4 at 0.4 s and 10 drag elements (the same outcomes as 0.2 s / 40
-# elements on the first 12 evaluation seeds of v0 at a third of the cost).
-pred_dt_s: 0.4
-n_elements: 10
+# The on-board dumbbell: RK4 at 0.8 s and 5 drag elements. On training seeds 0-59 every verdict is
+# the one of 0.4 s / 10 elements (this file before 2026-12-18; that was chosen as the same outcomes
+# as 0.2 s / 40 elements on v0), at 0.25 CPU-s an episode against 0.33 (the episode's own physics,
+# ~0.175 s, included): the predictions are the npc's cost, and these do not move its choices.
+pred_dt_s: 0.8
+n_elements: 5
 # Predictions end once the probe is back above 140 km outbound (the atmosphere is behind it), at
 # most 700 s ahead.
 exit_altitude_km: 140.0
