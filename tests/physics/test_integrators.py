@@ -117,10 +117,12 @@ def test_multirate_macro_step_closes_at_the_call_end_and_before_a_remesh():
 
 
 def test_rk4_kernel_equals_full_state_rk4_through_splits_and_merges():
-    """The kernel's stage combinations run over the active entries only (the inactive beads and
-    elements have zero derivatives). That must leave every bit as classical RK4 over the whole state
-    gives it: a pass that pays out (splits) then reels in (merges), against RK4 written out in numpy
-    on :meth:`LumpedModel.rhs` with the kernel's own end stops and remeshing after each step."""
+    """The kernel's stage evaluations leave the inactive beads' and elements' derivatives as the last
+    full evaluation wrote them (zeros: one opens every thermal macro step, and a remeshing only follows
+    a macro step's close), and the inner segments' stiffness is computed once per evaluation. That
+    must leave every bit as classical RK4 over the whole state gives it: a pass that pays out
+    (splits) then reels in (merges), against RK4 written out in numpy on :meth:`LumpedModel.rhs`
+    with the kernel's own end stops and remeshing after each step."""
     from tether_env.physics import deployer as dep
 
     scn = load_scenario("control_benchmark_v1", {"model.kind": "lumped", "thermal.enabled": False})
@@ -129,8 +131,8 @@ def test_rk4_kernel_equals_full_state_rk4_through_splits_and_merges():
     dt = model.default_dt()
     y = model.initial_state()
     ref = y.copy()
-    counts = set()
-    for v, n_steps in ((V, 3000), (-V, 5000)):
+    counts = []
+    for v, n_steps in ((V, 9000), (-V, 15000)):  # the reel's 0.5 m/s^2 takes 100 s to 50 m/s
         model.set_command("rate", v)
         for _ in range(n_steps // 500):
             assert model.advance(y, 0.0, dt, 500)
@@ -143,8 +145,33 @@ def test_rk4_kernel_equals_full_state_rk4_through_splits_and_merges():
                 ref[ix["L_d"]], ref[ix["v_reel"]] = dep.clamp(ref[ix["L_d"]], ref[ix["v_reel"]], model.dp)
                 lm.remesh(ref, model.p)
             assert np.array_equal(y, ref)
-            counts.add(int(y[ix["N"]]))
-    assert max(counts) > int(model.initial_state()[ix["N"]]) and min(counts) < max(counts)  # split and merged
+            counts.append(int(y[ix["N"]]))
+    n0 = int(model.initial_state()[ix["N"]])
+    assert max(counts) > n0 and counts[-1] < max(counts) - 1, counts  # it split, then merged
+
+
+def test_multirate_stages_leave_the_inactive_entries_alone():
+    """With the thermal multirate step (the stage evaluations do not rewrite the inactive entries'
+    derivatives), a pass that splits and merges leaves every inactive entry at its initial value or
+    at the zero a merge wrote: no stale derivative from a removed bead moves it."""
+    scn = load_scenario("control_benchmark_v1", {"model.kind": "lumped"})
+    model = lm.LumpedModel(scn)
+    ix = model._ix
+    nm = model.n_max
+    dt = model.default_dt()
+    y = model.initial_state()
+    y_init = y.copy()
+    counts = []
+    for v, n_steps in ((V, 9000), (-V, 15000)):
+        model.set_command("rate", v)
+        for _ in range(n_steps // 250):
+            assert model.advance(y, 0.0, dt, 250)
+            n = int(y[ix["N"]])
+            counts.append(n)
+            inactive = np.r_[np.arange(3 * n, 3 * nm), ix["v"] + np.arange(3 * n, 3 * nm),
+                             ix["T"] + np.arange(n - 1, nm - 1)]
+            assert np.all((y[inactive] == y_init[inactive]) | (y[inactive] == 0.0))
+    assert max(counts) > int(y_init[ix["N"]]) and counts[-1] < max(counts) - 1, counts  # split, then merged
 
 def test_thermal_off_ignores_the_thermal_step():
     """With the thermal model off the multirate key changes nothing, bit for bit."""

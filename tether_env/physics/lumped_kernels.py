@@ -54,7 +54,7 @@ def rhs_held(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held):
     """dy/dt of the lumped tether with the temperatures' rates taken from ``held`` (K/s, one per
     active element) instead of computed: the mechanical stages of the thermal multirate scheme
     (:func:`advance_kernel`). The temperatures still strain the springs; ``fluxes`` is left as
-    it was, and so are the inactive entries of ``dydt`` (RK4's stages skip them: advance_kernel)."""
+    it was, and so are the inactive entries of ``dydt``."""
     _rhs_impl(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held, False)
 
 
@@ -84,8 +84,6 @@ def _rhs_impl(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held, zero_inac
     ws : RhsScratch from :func:`make_scratch`, overwritten
     held : (0,) to compute the thermal rates; else (>= N - 1,) the temperatures' rates to use, K/s
         (:func:`rhs_held`)
-    zero_inactive : write zeros to the inactive beads' and elements' entries of ``dydt`` (else they
-        are left as they were)
     """
     nm = p.n_max
     iv = _vel_offset(nm)  # first velocity component
@@ -105,7 +103,7 @@ def _rhs_impl(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held, zero_inac
     seg = ws.seg
     rest_len = ws.rest
     ls = p.seg_len
-    ea_ls = p.ea / ls  # the inner segments' stiffness (the same operation as per segment: same bits)
+    ea_ls = p.ea / ls
 
     # pass 1, per bead: dr/dt = v; gravity factor, eq. (18); v_rel = v - omega x r (omega along +Z);
     # density once per bead
@@ -346,23 +344,6 @@ def _correct_temperatures(u, it, nseg, h_macro, g1, held):
     return math.isfinite(total)
 
 
-@njit(inline="always")
-def _active_ranges(n, n_max, lo, hi):
-    """The state's active index ranges ``[lo[r], hi[r])`` for ``n`` beads (layout: lumped_layout):
-    the ``n`` positions, their velocities, the ``n - 1`` temperatures, the reel's four entries."""
-    iv = _vel_offset(n_max)
-    it = _temp_offset(n_max)
-    il = _reel_offset(n_max)
-    lo[0] = 0
-    hi[0] = 3 * n
-    lo[1] = iv
-    hi[1] = iv + 3 * n
-    lo[2] = it
-    hi[2] = it + n - 1
-    lo[3] = il
-    hi[3] = il + 4
-
-
 @njit(cache=True, error_model="numpy")
 def remesh(y, p):
     """Split or merge the orbiter-side segment when its rest length leaves the band
@@ -525,6 +506,7 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     """
     if p.scheme == SCHEME_VERLET:
         return verlet_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work)
+    ns = y.shape[0]
     it = _temp_offset(p.n_max)
     il = _reel_offset(p.n_max)
     st = work.stages
@@ -550,16 +532,9 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     since = 0  # RK4 steps since the macro step's node
     h_macro = 0.0  # the macro step's length so far, s
     pending = False  # the macro step in progress still owes its correction
-    # the active ranges of the state (positions, velocities, temperatures, reel; the bead count is
-    # fixed within a step): the inactive entries have zero derivatives, so RK4 would leave them
-    # exactly as they are, and the stage combinations skip them (half the state at v1's 20 of 37)
-    lo = np.empty(4, dtype=np.int64)
-    hi = np.empty(4, dtype=np.int64)
     for step in range(n_steps):
-        _active_ranges(int(y[il + 3]), p.n_max, lo, hi)
-        for r in range(4):
-            for i in range(lo[r], hi[r]):
-                y0[i] = y[i]
+        for i in range(ns):
+            y0[i] = y[i]
         if not multirate:
             rhs_core(y0, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
         elif since == 0:
@@ -568,9 +543,8 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
             if pending:  # the deferred correction of the macro step that ended here (the first
                 # stage's mechanics and tension sample saw T before it: an O(H^2) thermal strain)
                 if not _correct_temperatures(y0, it, nseg, h_macro, k, held):
-                    # y is still the finite state before the correction
-                    for j in range(nseg):
-                        y0[it + j] = y[it + j]
+                    for i in range(ns):  # y is still the finite state before the correction
+                        y0[i] = y[i]
                     work.peak[0] = peak
                     return 1
                 for j in range(nseg):
@@ -588,32 +562,27 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
         if step > 0:
             for j in range(int(y0[il + 3]) - 1):
                 peak = max(peak, tension[j])
-        for r in range(4):
-            for i in range(lo[r], hi[r]):
-                acc[i] = k[i]
-                yt[i] = y0[i] + h2 * k[i]
+        for i in range(ns):
+            acc[i] = k[i]
+            yt[i] = y0[i] + h2 * k[i]
         _rhs_stage(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, multirate, held)
-        for r in range(4):
-            for i in range(lo[r], hi[r]):
-                acc[i] += 2.0 * k[i]
-                yt[i] = y0[i] + h2 * k[i]
+        for i in range(ns):
+            acc[i] += 2.0 * k[i]
+            yt[i] = y0[i] + h2 * k[i]
         _rhs_stage(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, multirate, held)
-        for r in range(4):
-            for i in range(lo[r], hi[r]):
-                acc[i] += 2.0 * k[i]
-                yt[i] = y0[i] + dt * k[i]
+        for i in range(ns):
+            acc[i] += 2.0 * k[i]
+            yt[i] = y0[i] + dt * k[i]
         _rhs_stage(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, multirate, held)
         total = 0.0
-        for r in range(4):
-            for i in range(lo[r], hi[r]):
-                v = y0[i] + h6 * (acc[i] + k[i])
-                y[i] = v
-                total += v
+        for i in range(ns):
+            v = y0[i] + h6 * (acc[i] + k[i])
+            y[i] = v
+            total += v
         # a NaN or an infinity anywhere makes the sum non-finite
         if not math.isfinite(total):
-            for r in range(4):
-                for i in range(lo[r], hi[r]):
-                    y[i] = y0[i]
+            for i in range(ns):
+                y[i] = y0[i]
             work.peak[0] = peak
             return 1
         y[il], y[il + 1] = dep.clamp(y[il], y[il + 1], dp)
@@ -625,9 +594,8 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
                 # close the macro step now, with an evaluation at the end state
                 rhs_core(y, p, atm, tp, dp, cmd, k, tension, fluxes, ws)
                 if not _correct_temperatures(y, it, n - 1, h_macro, k, held):
-                    for r in range(4):  # as above: back to the step's finite start
-                        for i in range(lo[r], hi[r]):
-                            y[i] = y0[i]
+                    for i in range(ns):  # as above: back to the step's finite start
+                        y[i] = y0[i]
                     work.peak[0] = peak
                     return 1
                 pending = False
