@@ -253,6 +253,7 @@ def write_best_member(path: Path, result: dict, argv: list[str]) -> None:
 def main(argv=None) -> int:
     import argparse
     import json
+    import shlex
     import sys
     import time
 
@@ -270,11 +271,32 @@ def main(argv=None) -> int:
                     help="also write the family member flown within limits on the most training seeds, as an "
                          "open-loop schedule (schedule:<file>)")
     ap.add_argument("--out", type=Path, default=None, help="the policy file to write (YAML)")
+    ap.add_argument("--optima-only", type=Path, default=None,
+                    help="only the per-seed optima (--optima-budget episodes per seed, the reel held until "
+                         "--sense-time-s, which may be 0 here: the whole schedule free), written as JSON here; "
+                         "no family, no table")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     argv = list(sys.argv[1:] if argv is None else argv)
     if args.train_seeds < 5:
         ap.error(f"--train-seeds: {args.train_seeds} must be >= 5")
+    if args.optima_only is not None:
+        if not (math.isfinite(args.sense_time_s) and 0.0 <= args.sense_time_s <= 150.0):
+            ap.error(f"--sense-time-s: {args.sense_time_s} must lie in [0, 150] with --optima-only")
+        if args.optima_budget < 1:
+            ap.error(f"--optima-budget: {args.optima_budget} must be >= 1 with --optima-only")
+        t0 = time.perf_counter()
+        optima = optimum_members(list(range(args.train_seeds)), args.sense_time_s, args.optima_budget,
+                                 args.scenario, args.dispersions, progress=not args.no_progress)
+        n_ok = sum(o["feasible"] for o in optima)
+        out = {"command": "python -m agents.fit_scheduled " + shlex.join(argv), "sense_time_s": args.sense_time_s,
+               "budget": args.optima_budget, "feasible": n_ok, "seeds": args.train_seeds, "optima": optima,
+               "wall_s": time.perf_counter() - t0}
+        args.optima_only.parent.mkdir(parents=True, exist_ok=True)
+        args.optima_only.write_text(json.dumps(out, indent=1))
+        print(f"own-seed optimum within limits on {n_ok}/{args.train_seeds} (reel held until {args.sense_time_s:g} s); "
+              f"wrote {args.optima_only}")
+        return 0
     if not (math.isfinite(args.sense_time_s) and 0.0 < args.sense_time_s <= 150.0):
         ap.error(f"--sense-time-s: {args.sense_time_s} must lie in (0, 150] (the family's first t_on)")
     if args.out is None and args.best_member_out is None:
