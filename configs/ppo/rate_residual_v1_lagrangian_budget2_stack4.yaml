@@ -1,0 +1,38 @@
+# rate_residual_v1_lagrangian_stack4.yaml (the shipped agent's config) with a cost budget of 2 s over
+# a working limit per episode instead of 0: at budget 0 lambda sits at its cap from ~50k steps and
+# the learner trades over-limit captures for escapes; a budget lets lambda settle below the cap.
+TetherAerocapture-v1:
+  residual_schedule: configs/policies/open_loop_v1.yaml
+  residual_scale: 0.3
+  env_kwargs:
+    scenario: control_benchmark_v1
+    action_mode: rate
+    ctrl_dt_s: 10.0
+    dispersions: nominal
+    observation: measured
+    reward_weights: {tension: 5.0, temperature: 10.0}
+  n_envs: 16
+  n_timesteps: 400000
+  policy: MlpPolicy
+  policy_kwargs:
+    net_arch: [64, 64]
+    activation_fn: tanh
+    log_std_init: -1.5
+  normalize:
+    norm_obs: true
+    norm_reward: true
+    clip_obs: 10.0
+  n_steps: 128               # x 16 lanes = 2048 per update (SB3 default)
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: 3.0e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  eval_freq: 50000
+  n_eval_episodes: 64
+  eval_seed_base: 900000000  # held out; below tether_env.envs.EVAL_SEED_BASE
+  checkpoint_freq: 100000
+  lagrangian: {cost_limit: 2.0, lr: 0.01, lambda_init: 0.0, lambda_max: 2.0}
+  frame_stack: 4
