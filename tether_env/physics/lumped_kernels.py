@@ -143,7 +143,12 @@ def _rhs_impl(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held, zero_inac
         py = y[c + 1] - y[a + 1]
         pz = y[c + 2] - y[a + 2]
         length = math.sqrt(px * px + py * py + pz * pz)
-        rest0 = ls if j < nseg - 1 else lam
+        if j < nseg - 1:
+            rest0 = ls
+            stiffness = ea_ls
+        else:
+            rest0 = lam
+            stiffness = p.ea / lam
         rest_len[j] = rest0
         rest = rest0
         if p.xi != 0.0:
@@ -151,7 +156,7 @@ def _rhs_impl(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held, zero_inac
         stretch = length - rest
         ten = 0.0
         if stretch > 0.0:
-            ten = (ea_ls if j < nseg - 1 else p.ea / rest0) * stretch
+            ten = stiffness * stretch
             if p.damping_c != 0.0:
                 rate = (px * (y[iv + c] - y[iv + a]) + py * (y[iv + c + 1] - y[iv + a + 1])
                         + pz * (y[iv + c + 2] - y[iv + a + 2])) / length
@@ -275,7 +280,9 @@ def _rhs_impl(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held, zero_inac
             for q in range(6):
                 fluxes[j, q] = 0.0
 
-    # the inactive beads and elements do not move
+    # the inactive beads and elements do not move. RK4's stage evaluations (rhs_held) skip this: the
+    # evaluation opening every thermal macro step (rhs_core) writes the zeros, and a remeshing, the
+    # only thing that changes which entries are inactive, comes only after a macro step has closed
     if zero_inactive:
         for i in range(3 * n, _vel_offset(nm)):
             dydt[i] = 0.0
