@@ -281,10 +281,16 @@ def main(argv=None) -> int:
     if args.train_seeds < 5:
         ap.error(f"--train-seeds: {args.train_seeds} must be >= 5")
     if args.optima_only is not None:
+        others = [flag for flag, v in (("--out", args.out), ("--best-member-out", args.best_member_out),
+                                       ("--study", args.study), ("--study-out", args.study_out)) if v is not None]
+        if others:
+            ap.error(f"--optima-only writes the per-seed optima only; {', '.join(others)} would be ignored: drop it")
         if not (math.isfinite(args.sense_time_s) and 0.0 <= args.sense_time_s <= 150.0):
             ap.error(f"--sense-time-s: {args.sense_time_s} must lie in [0, 150] with --optima-only")
         if args.optima_budget < 1:
             ap.error(f"--optima-budget: {args.optima_budget} must be >= 1 with --optima-only")
+        if not args.optima_only.name or args.optima_only.is_dir():
+            ap.error(f"--optima-only: {str(args.optima_only)!r} is a directory; give the JSON file to write")
         t0 = time.perf_counter()
         optima = optimum_members(list(range(args.train_seeds)), args.sense_time_s, args.optima_budget,
                                  args.scenario, args.dispersions, progress=not args.no_progress)

@@ -2,6 +2,7 @@
 table's lookup, the fit's leave-one-out choice, and clear errors for a bad file."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -172,3 +173,27 @@ def test_the_stored_late_action_study_flies_back(name):
     for o, r in zip(picks, flyer.fly(X, [o["seed"] for o in picks]), strict=True):
         assert r["feasible"] == o["feasible"]
         assert robust_score(r) == pytest.approx(o["score"], rel=1e-6, abs=1e-9)
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--optima-budget", "5", "--out", "t.yaml"], "--out would be ignored"),
+    (["--optima-budget", "0"], "--optima-budget: 0 must be >= 1"),
+    (["--optima-budget", "5", "--sense-time-s", "nan"], "--sense-time-s: nan must lie in"),
+    (["--optima-budget", "5", "--sense-time-s", "151"], "must lie in \\[0, 150\\]"),
+])
+def test_optima_only_refuses_what_it_would_ignore_or_cannot_do(tmp_path, capsys, args, match):
+    """--optima-only: bad flags end in a usage error naming the flag before any episode is flown."""
+    from agents.fit_scheduled import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--optima-only", str(tmp_path / "o.json"), *args])
+    assert exc.value.code == 2
+    assert re.search(match, capsys.readouterr().err)
+
+
+def test_optima_only_refuses_a_directory(tmp_path, capsys):
+    from agents.fit_scheduled import main
+
+    with pytest.raises(SystemExit):
+        main(["--optima-only", str(tmp_path), "--optima-budget", "5"])
+    assert "is a directory" in capsys.readouterr().err
