@@ -120,13 +120,22 @@ class BatchFlyer:
     def cfg(self):
         return self._env(1).cfg
 
-    def fly(self, X: np.ndarray, seeds: list[int]) -> list[dict]:
+    def fly(self, X: np.ndarray, seeds: list[int], lane_overrides: list[dict] | None = None) -> list[dict]:
+        """``lane_overrides``: per lane, scenario overrides (file units) on top of the lane's draw
+        (the reset option ``overrides``), e.g. an on-board model's estimated draw; None: none."""
         X = np.clip(np.asarray(X, dtype=float), -1.0, 1.0)
         n = len(X)
         env = self._env(n)
         cfg = env.cfg
-        _, info = env.reset(seed=[int(s) for s in seeds])
-        e0 = np.asarray(info["specific_energy_J_kg"], dtype=float)
+        if lane_overrides is None:
+            _, info = env.reset(seed=[int(s) for s in seeds])
+            e0 = np.asarray(info["specific_energy_J_kg"], dtype=float)
+        else:
+            if len(lane_overrides) != n:
+                raise ValueError(f"lane_overrides: {len(lane_overrides)} mappings for {n} lanes")
+            e0 = np.array([env.reset_lane(i, seed=int(s), options={"overrides": dict(ov)})["specific_energy_J_kg"]
+                           for i, (s, ov) in enumerate(zip(seeds, lane_overrides, strict=True))], dtype=float)
+            env.clear_autoreset()
         scns = [env.lane_scenario(i) for i in range(n)]
         r_goal = cfg.target_apoapsis_m if cfg.target_apoapsis_m is not None else cfg.soi_m
         goal = np.array([-s.planet.mu_m3_s2 / (s.approach.semi_major_axis_m * (1.0 - s.approach.eccentricity) + r_goal)
@@ -141,6 +150,9 @@ class BatchFlyer:
             t = k * cfg.ctrl_dt_s
             a = np.array([np.interp(t, KNOT_TIMES, x) for x in X], dtype=np.float32)[:, None]
             _, _, term, trunc, info = env.step(a)
+            # a finished lane stays finished (not autoreset and flown again for nothing: the lanes
+            # are independent, so the others' numbers are the same)
+            env.clear_autoreset()
             k += 1
             live = ~done
             t_max[live] = np.maximum(t_max[live], np.asarray(info["tension_peak_N"])[live])

@@ -129,7 +129,7 @@ class NPC(Policy):
         self.n_predictions = 0
 
     #: the keys a parameter file may set (the constructor's keywords; base_schedule a schedule file)
-    FILE_KEYS = ("decision_dt_s", "e_target", "tension_margin", "n_grid", "n_refine", "pred_dt_s",
+    FILE_KEYS = ("method", "decision_dt_s", "e_target", "tension_margin", "n_grid", "n_refine", "pred_dt_s",
                  "exit_altitude_km", "horizon_s", "bias_range_m_s", "base_schedule", "limiter_fraction",
                  "limiter_gain_m_s", "n_elements", "tension_calibration_tau_s", "sensing_altitude_km",
                  "first_decision_s", "base_selection")
@@ -143,6 +143,14 @@ class NPC(Policy):
         from .common import ROOT, read_parameter_file
 
         path, raw = read_parameter_file(path, "npc", f"NPC parameters ({', '.join(cls.FILE_KEYS)})")
+        method = raw.pop("method", "bias")
+        if method == "identify_select":  # identify the draw, predict a library, fly the best
+            from .npc_select import IdentifySelect
+
+            return IdentifySelect.from_mapping(path, {"method": method, **raw})
+        if method != "bias":
+            raise ValueError(f"{path}: method {method!r}: expected 'bias' (this class: the base schedule plus a "
+                             "corrected bias) or 'identify_select' (agents.npc_select)")
 
         def find(key: str, value, what: str) -> Path:  # beside the parameter file, else from the root
             found = next((c for c in (path.parent / str(value), ROOT / str(value)) if c.is_file()), None)

@@ -1,0 +1,337 @@
+"""``npc`` with ``method: identify_select``: a predictor-corrector that first *identifies* the
+episode's draw from what the spacecraft measured, then *predicts* every schedule of a library on
+the on-board model with that draw and flies the best (rate mode).
+
+Why this shape (measured on training seeds, issue 14's notes): the per-seed optima are narrow (the
+optimum of the nearest other draw flies 38-42 of 60 seeds), so no reading of the density alone
+maps to a schedule; but a library of 120 schedules holds one within limits for 51 of 60 seeds
+without the seed's own optimum, and the lumped model started from the right state with the right
+density and drag coefficients predicts 99 % of the library's verdicts. What was missing was the
+state and the draw; both are in the first 150 s of measurements.
+
+1. **Hold and listen** (t < ``identify_time_s``, 150 s): the reel holds (every library member
+   does), and the policy records the measured specific energy, probe altitude, load-cell tension,
+   hottest temperature, centre-of-mass radius and radial velocity once per control step.
+2. **Identify** (at ``identify_time_s``): a batch least-squares fit of the dispersed scenario keys
+   (``keys``: density scale, entry radius, libration phase and rate, the three drag coefficients,
+   emissivity) to that record, the classic batch orbit determination: Gauss-Newton on the residuals
+   weighted by ``measurement_sigmas``, with the dispersion widths as the Gaussian prior (a MAP
+   estimate; the widths come from the scenario's own dispersion table, so the prior is the one the
+   draw comes from). The model is the on-board copy of the simulator (the lumped tether of the
+   environment's scenario, no dispersions), flown in lanes of a vector environment: one lane at the
+   current estimate and one per key displaced by ``fd_step_z`` prior sigmas (the finite-difference
+   Jacobian), ``iterations`` times.
+3. **Predict and select**: every library member is flown from t = 0 on the on-board model with the
+   identified draw to the end of the episode, and the member with the best robust score (the per-seed
+   optimum's objective: inside every limit by the largest scaled margin, else the smallest
+   violation; :func:`agents.fit_scheduled.robust_score`) is flown from ``identify_time_s`` on.
+
+What it assumes, stated because a flight system would not have it: the on-board model *is* the
+simulator (no model-form error) and the measurements are noise free (the environment has no
+sensor noise). Under those assumptions the fit recovers the density scale, entry radius, libration
+and emissivity to the printed digits and the drag coefficients to ~1 %; the noted numbers are
+therefore the value of identification with a perfect model, not of a flight-ready filter.
+
+Cost: ``iterations`` x (len(keys) + 1) lanes x 150 s for the fit plus len(library) lanes x one
+episode for the prediction, per episode (``batchable = False``: agents.evaluate flies it per
+episode in its process pool).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from tether_env import dispersions as disp
+from tether_env.policies import Policy
+
+#: the dispersed keys the fit estimates (the ``nominal`` set's, less the expansion coefficient: a
+#: 1e-6/K scatter moves no verdict and is not observable in 150 s)
+IDENTIFY_KEYS = ("atmosphere.density_scale", "approach.initial_radius_km", "tether.alpha0_deg",
+                 "tether.alphadot0_rad_s", "probe.drag_coefficient", "orbiter.drag_coefficient",
+                 "tether.drag_coefficient", "thermal.emissivity")
+#: measured quantity -> its weight in the fit (the sigma a residual is divided by, SI)
+MEASUREMENT_SIGMAS = {"specific_energy_J_kg": 0.05, "probe_altitude_m": 1.0, "tension_reel_N": 0.5,
+                      "temperature_max_K": 0.05, "cm_radius_m": 1.0, "radial_velocity_m_s": 0.01}
+
+_ENVS: dict = {}  # per process: (scenario fingerprint, lanes) -> vector env (built once, reused)
+
+
+def _fingerprint(scenario) -> str:
+    from tether_env.scenario import to_dict
+
+    return json.dumps(to_dict(scenario), sort_keys=True, default=str)
+
+
+class IdentifySelect(Policy):
+    """Identify the draw from the first ``identify_time_s`` of measurements, predict the library on
+    the on-board model, fly the best member (module docstring). ``library``: the members, each a
+    list of ``[time_s, rate_m_s]`` knots (holding, 0 m/s, until ``identify_time_s``)."""
+
+    mode = "rate"
+    name = "npc-identify-select"
+    batchable = False
+
+    def __init__(self, library, identify_time_s: float = 150.0, iterations: int = 3, fd_step_z: float = 0.1,
+                 keys=IDENTIFY_KEYS, measurement_sigmas=None, refine_budget: int = 0, refine_below_score: float = 0.0):
+        if not library:
+            raise ValueError("library: at least one member schedule is needed")
+        self.library = [np.asarray(m, dtype=float) for m in library]
+        for i, m in enumerate(self.library):
+            if m.ndim != 2 or m.shape[1] != 2 or len(m) < 1 or not np.all(np.isfinite(m)) or np.any(np.diff(m[:, 0]) <= 0):
+                raise ValueError(f"library[{i}]: expected [[time_s, rate_m_s], ...] with increasing finite times")
+            early = np.interp(np.arange(0.0, identify_time_s + 0.5), m[:, 0], m[:, 1], left=0.0)
+            if np.any(early != 0.0):
+                raise ValueError(f"library[{i}]: a member must hold (0 m/s) until identify_time_s "
+                                 f"({identify_time_s:g} s): the fit flies the held reel")
+        if not (math.isfinite(identify_time_s) and 10.0 <= identify_time_s <= 400.0):
+            raise ValueError(f"identify_time_s: {identify_time_s!r} must be in [10, 400] s")
+        if isinstance(iterations, bool) or not isinstance(iterations, int) or not 1 <= iterations <= 10:
+            raise ValueError(f"iterations: {iterations!r} must be an integer in [1, 10]")
+        if not (math.isfinite(fd_step_z) and 1e-3 <= fd_step_z <= 1.0):
+            raise ValueError(f"fd_step_z: {fd_step_z!r} must be in [0.001, 1] prior sigmas")
+        known = {k for k, _, _ in disp.DISPERSIONS["nominal"]}
+        for k in keys:
+            if k not in known:
+                raise ValueError(f"keys: {k!r} is not a dispersed key; allowed: {', '.join(sorted(known))}")
+        sig = dict(MEASUREMENT_SIGMAS if measurement_sigmas is None else measurement_sigmas)
+        from tether_env.policies import MEASUREMENTS
+
+        for k, v in sig.items():
+            if k not in MEASUREMENTS or k == "t_s":
+                raise ValueError(f"measurement_sigmas: {k!r} is not a measurement; allowed: {', '.join(MEASUREMENTS[1:])}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+                raise ValueError(f"measurement_sigmas: {k}: {v!r} must be a finite number > 0")
+        if isinstance(refine_budget, bool) or not isinstance(refine_budget, int) or not 0 <= refine_budget <= 2000:
+            raise ValueError(f"refine_budget: {refine_budget!r} must be an integer in [0, 2000] episodes")
+        if isinstance(refine_below_score, bool) or not isinstance(refine_below_score, (int, float)) or not (
+                math.isfinite(refine_below_score) and -10.0 <= refine_below_score <= 10.0):
+            raise ValueError(f"refine_below_score: {refine_below_score!r} must be a number in [-10, 10]")
+        self.refine_budget = int(refine_budget)
+        self.refine_below = float(refine_below_score)
+        self.t_id = float(identify_time_s)
+        self._library0 = list(self.library)  # each episode starts from it (a refined member is per episode)
+        self.iterations = int(iterations)
+        self.dz = float(fd_step_z)
+        self.keys = tuple(keys)
+        self.m_keys = tuple(sig)
+        self.m_sigma = np.array([float(sig[k]) for k in self.m_keys])
+        self.z = None
+        self.member = -1
+
+    # --- set-up --------------------------------------------------------------------------------
+    def reset(self, scenario) -> None:
+        from tether_env.scenario import to_dict
+
+        self.scenario = scenario
+        raw = to_dict(scenario)
+        self._prior = []  # per key: (kind, nominal value in file units, width)
+        for key, kind, par in disp.DISPERSIONS["nominal"]:
+            if key in self.keys:
+                section, field = key.split(".")
+                self._prior.append((key, kind, float(raw[section][field]), disp.width(scenario, par)))
+        self._prior.sort(key=lambda p: self.keys.index(p[0]))
+        self._fp = _fingerprint(scenario)
+        self.history: list[list[float]] = []
+        self.library = list(self._library0)
+        self.refined = None
+        self.z = None
+        self.member = -1
+        self.predicted: list[dict] | None = None
+
+    def _env(self, n: int):
+        key = (self._fp, n)
+        if key not in _ENVS:
+            from tether_env.envs.vector import TetherAerocaptureVectorEnv
+
+            _ENVS[key] = TetherAerocaptureVectorEnv(num_envs=n, scenario=self.scenario, dispersions="none",
+                                                    action_mode="rate")
+        return _ENVS[key]
+
+    def _flyer(self):
+        key = (self._fp, "flyer")
+        if key not in _ENVS:
+            from .ceiling import BatchFlyer
+
+            _ENVS[key] = BatchFlyer(self.scenario, "none", self.scenario.model.kind)
+        return _ENVS[key]
+
+    # --- the draw, in prior sigmas ---------------------------------------------------------------
+    def values(self, z) -> dict:
+        """File-unit overrides of the draw ``z`` (prior sigmas per key; a uniform width w has sigma
+        w / sqrt 3), clipped to the keys' allowed ranges as the dispersion draw clips them."""
+        out = {}
+        for (key, kind, base, w), zi in zip(self._prior, z, strict=True):
+            zi = float(zi)
+            if kind == "lognormal":
+                v = base * math.exp(w * zi)
+            elif kind == "normal_abs":
+                v = base + w * zi
+            elif kind == "normal_rel":
+                v = base * (1.0 + w * zi)
+            else:  # uniform_abs
+                v = base + w / math.sqrt(3.0) * zi
+            lo, hi = disp._BOUNDS.get(key, (-math.inf, math.inf))
+            out[key] = float(min(max(v, lo), hi))
+        return out
+
+    def _histories(self, zs: list) -> np.ndarray:
+        """The measurement records of the draws ``zs`` flown with the reel held for the recorded
+        steps, one lane each: shape (len(zs), steps, measurements)."""
+        from tether_env.envs.core import measurements
+
+        env = self._env(len(self.keys) + 1)
+        n_steps = len(self.history)
+        n = env.num_envs
+        for i in range(n):
+            env.reset_lane(i, seed=0, options={"overrides": self.values(zs[min(i, len(zs) - 1)])})
+        env.clear_autoreset()
+        H = np.full((n, n_steps, len(self.m_keys)), np.nan)
+        hold = np.zeros((n, 1), np.float32)
+        alive = np.ones(n, dtype=bool)
+        for k in range(n_steps):
+            _, _, term, trunc, _ = env.step(hold)
+            for i in np.flatnonzero(alive):
+                m = measurements(env.batch, int(i))
+                H[i, k] = [m[key] for key in self.m_keys]
+            alive &= ~(np.asarray(term) | np.asarray(trunc))
+            if not alive.any():
+                break
+        return H[:len(zs)]
+
+    def identify(self) -> np.ndarray:
+        """The MAP draw (prior sigmas per key) of the recorded measurements (module docstring, 2.)."""
+        data = np.asarray(self.history, dtype=float)
+        finite = np.isfinite(data)  # e.g. the temperature without the thermal model
+        n_k = len(self.keys)
+        z = np.zeros(n_k)
+        eye = np.eye(n_k)
+        for _ in range(self.iterations):
+            H = self._histories([z] + [z + self.dz * eye[j] for j in range(n_k)])
+            if not np.all(np.isfinite(H[0][finite])):
+                break  # the estimate left the flyable range: keep the last one
+            r0 = np.where(finite, (H[0] - data) / self.m_sigma, 0.0).ravel()
+            J = np.stack([np.where(finite, (H[j + 1] - H[0]) / self.m_sigma, 0.0).ravel() / self.dz
+                          for j in range(n_k)], axis=1)
+            J[~np.isfinite(J)] = 0.0
+            # Gauss-Newton on |r(z)|^2 + |z|^2 (the prior): [J; I] dz = -[r0; z]
+            step = np.linalg.lstsq(np.vstack([J, eye]), -np.concatenate([r0, z]), rcond=None)[0]
+            if not np.all(np.isfinite(step)):
+                break
+            z = np.clip(z + step, -6.0, 6.0)
+        return z
+
+    def predict(self, z) -> list[dict]:
+        """Every library member flown from t = 0 on the on-board model with the draw ``z``."""
+        from .ceiling import KNOT_TIMES
+
+        flyer = self._flyer()
+        vmax = flyer.cfg.command_range[1]
+        X = np.array([np.interp(KNOT_TIMES, m[:, 0], m[:, 1], left=0.0) / vmax for m in self.library])
+        ov = self.values(z)
+        return flyer.fly(X, [0] * len(X), lane_overrides=[ov] * len(X))
+
+    def _member_command(self, t: float) -> float:
+        from .ceiling import KNOT_TIMES
+
+        vmax = self._flyer().cfg.command_range[1]
+        m = self.library[self.member]
+        # the member as predict() flew it: its knots at KNOT_TIMES, as a fraction of the top speed
+        x = np.interp(KNOT_TIMES, m[:, 0], m[:, 1], left=0.0) / vmax
+        return float(np.interp(t, KNOT_TIMES, np.clip(x, -1.0, 1.0))) * vmax
+
+    # --- the policy ----------------------------------------------------------------------------
+    def command(self, m: dict) -> float:
+        t = m["t_s"]
+        if self.member < 0:
+            if t > 0.0:
+                self.history.append([m[k] for k in self.m_keys])
+            if t < self.t_id - 1e-6:
+                return 0.0
+            from .fit_scheduled import robust_score
+
+            self.z = self.identify()
+            self.predicted = self.predict(self.z)
+            scores = [robust_score(r) for r in self.predicted]
+            self.member = int(np.argmin(scores))
+            self.refined = None
+            if self.refine_budget > 0 and scores[self.member] > self.refine_below:
+                self._refine(self.z, self.member, scores[self.member])
+        return self._member_command(t)
+
+    def _refine(self, z, start: int, start_score: float) -> None:
+        """CMA-ES on the on-board model with the draw ``z`` (the per-seed optimum's search, agents.
+        fit_scheduled.optimum_members, with the estimated draw in place of the known one): the knots
+        after ``identify_time_s`` free, from the best predicted member, ``refine_budget`` episodes
+        at most, stopping at the first predicted within every limit by more than
+        ``-refine_below_score`` (scaled margin). The result replaces the member if it predicts better."""
+        import cma
+
+        from .ceiling import KNOT_TIMES, POPSIZE
+        from .fit_scheduled import robust_score
+
+        flyer = self._flyer()
+        vmax = flyer.cfg.command_range[1]
+        k = int(np.searchsorted(KNOT_TIMES, self.t_id, side="right"))
+        m = self.library[start]
+        x0 = np.clip(np.interp(KNOT_TIMES, m[:, 0], m[:, 1], left=0.0) / vmax, -1.0, 1.0)
+        ov = self.values(z)
+        es = cma.CMAEvolutionStrategy(x0[k:], 0.2, {"bounds": [-1.0, 1.0], "popsize": POPSIZE, "seed": 1,
+                                                    "verbose": -9, "tolx": 1e-4})
+        best_x, best_s, used = None, start_score, 0
+        while not es.stop() and used + POPSIZE <= self.refine_budget:
+            Z = np.asarray(es.ask())
+            X = np.zeros((len(Z), len(KNOT_TIMES)))
+            X[:, k:] = Z
+            res = flyer.fly(X, [0] * len(X), lane_overrides=[ov] * len(X))
+            used += len(X)
+            sc = [robust_score(r) for r in res]
+            es.tell(list(Z), sc)
+            j = int(np.argmin(sc))
+            if sc[j] < best_s:
+                best_x, best_s = X[j], sc[j]
+            if best_s <= self.refine_below:
+                break
+        self.refined = {"episodes": used, "score": best_s, "from_member": start, "start_score": start_score}
+        if best_x is not None:  # fly the refined knots: a new member at the end of the library
+            self.library = [*self.library, np.c_[KNOT_TIMES, best_x * vmax]]
+            self.member = len(self.library) - 1
+
+    # --- file ------------------------------------------------------------------------------------
+    FILE_KEYS = ("method", "library", "members", "identify_time_s", "iterations", "fd_step_z", "measurement_sigmas",
+                 "refine_budget", "refine_below_score")
+
+    @classmethod
+    def from_mapping(cls, path: Path, raw: dict) -> IdentifySelect:
+        """From an ``npc:`` parameter file with ``method: identify_select``: ``library`` a JSON file
+        with a ``family`` list of members (``configs/policies/scheduled_optima_study.json``),
+        ``members`` the indices flown (all when absent)."""
+        from .common import ROOT
+
+        for key in raw:
+            if key not in cls.FILE_KEYS:
+                raise ValueError(f"{path}: unknown identify_select parameter {key!r}; allowed: {', '.join(cls.FILE_KEYS)}")
+        if "library" not in raw:
+            raise ValueError(f"{path}: library: a JSON file with a 'family' list of member schedules is needed")
+        lib = next((c for c in (path.parent / str(raw["library"]), ROOT / str(raw["library"])) if c.is_file()), None)
+        if lib is None:
+            raise ValueError(f"{path}: library {raw['library']!r}: no such file")
+        try:
+            family = json.loads(lib.read_text())["family"]
+        except (ValueError, KeyError, TypeError):
+            raise ValueError(f"{path}: library {lib}: expected JSON with a 'family' list of member schedules") from None
+        members = raw.get("members", list(range(len(family))))
+        if (not isinstance(members, list) or not members
+                or any(isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < len(family) for i in members)):
+            raise ValueError(f"{path}: members must be a non-empty list of indices in [0, {len(family) - 1}]")
+        kw = {k: raw[k] for k in ("identify_time_s", "iterations", "fd_step_z", "measurement_sigmas", "refine_budget",
+                                  "refine_below_score") if k in raw}
+        try:
+            pol = cls([family[i] for i in members], **kw)
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"{path}: {exc}") from None
+        pol.name = f"npc:{path.name}"
+        return pol

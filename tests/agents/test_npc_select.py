@@ -1,0 +1,108 @@
+"""The identify-and-select predictor-corrector (agents/npc_select.py): the fit recovers a draw from
+its measurements, the on-board predictions give the verdicts the episode then flies, and clear
+errors for a bad parameter file."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from agents.npc import NPC
+from agents.npc_select import IdentifySelect
+from tether_env.envs.aerocapture import TetherAerocaptureEnv
+from tether_env.envs.rollout import run_episode
+from tether_env.scenario import load_scenario
+
+STUDY = "configs/policies/scheduled_optima_study.json"
+SCN = "control_benchmark_v1"
+
+
+def _family():
+    return json.load(open(STUDY))["family"]
+
+
+def test_the_fit_recovers_the_draw_from_the_measurements():
+    """Seed 1's draw, flown with the reel held: the MAP fit of its 150 s record gives back the density
+    scale, entry radius, libration phase and rate and emissivity within 0.02 prior sigmas and the drag
+    coefficients within 0.3 (the tether's and the orbiter's trade against each other)."""
+    fam = _family()
+    pol = IdentifySelect([fam[84]])
+    env = TetherAerocaptureEnv(scenario=SCN, dispersions="nominal")
+    _, info = env.reset(seed=1)
+    pol.reset(env.cfg.scenario)
+    for _ in range(150):
+        m = env.measurements()
+        assert pol.command(m) == 0.0  # the reel holds while the record is taken
+        env.step(env.command_to_action(0.0))
+    pol.history.append([env.measurements()[k] for k in pol.m_keys])
+    z = pol.identify()
+    est = pol.values(z)
+    nominal = pol.values(np.zeros(len(pol.keys)))
+    for key, true in info["dispersion"].items():
+        if key not in est:
+            continue
+        sigma = abs(pol.values(np.eye(len(pol.keys))[pol.keys.index(key)])[key] - nominal[key])
+        tol = 0.3 if key.endswith("drag_coefficient") else 0.02
+        assert abs(est[key] - true) <= tol * sigma, (key, est[key], true)
+
+
+def test_the_predicted_verdicts_are_the_flown_ones():
+    """Seed 0 with three library members: the member picked is the best predicted, and each member's
+    predicted verdict is the one the study's matrix records for it flown on the true draw."""
+    study = json.load(open(STUDY))
+    members = [84, 64, 50]
+    pol = IdentifySelect([study["family"][i] for i in members])
+    env = TetherAerocaptureEnv(scenario=SCN, dispersions="nominal")
+    r = run_episode(env, pol, seed=0)
+    predicted = [p["feasible"] for p in pol.predicted]
+    assert predicted == [bool(study["feasible"][0][i]) for i in members]
+    assert r["within_limits"] == bool(study["feasible"][0][members[pol.member]])
+    assert pol.predicted[pol.member]["feasible"] or not any(predicted)
+
+
+def test_deterministic():
+    fam = _family()
+    runs = []
+    for _ in range(2):
+        pol = IdentifySelect([fam[84], fam[66]])
+        r = run_episode(TetherAerocaptureEnv(scenario=SCN, dispersions="nominal"), pol, seed=5)
+        runs.append((pol.member, pol.z.tolist(), r["eccentricity"], r["max_tension_N"]))
+    assert runs[0] == runs[1]
+
+
+def test_values_invert_the_prior():
+    pol = IdentifySelect([_family()[84]])
+    pol.reset(load_scenario(SCN))
+    v = pol.values(np.zeros(len(pol.keys)))
+    assert v["atmosphere.density_scale"] == pytest.approx(1.0)
+    up = pol.values(np.eye(len(pol.keys))[0])
+    assert math.log(up["atmosphere.density_scale"]) == pytest.approx(0.10)  # the v1 tier's sigma_ln
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    ("method: identify_select\n", "library"),
+    ("method: identify_select\nlibrary: nope.json\n", "no such file"),
+    (f"method: identify_select\nlibrary: {STUDY}\nmembers: [0, 500]\n", "members"),
+    (f"method: identify_select\nlibrary: {STUDY}\nmembers: []\n", "members"),
+    (f"method: identify_select\nlibrary: {STUDY}\nwhatever: 1\n", "unknown identify_select parameter 'whatever'"),
+    (f"method: identify_select\nlibrary: {STUDY}\niterations: 0\n", "iterations"),
+    (f"method: identify_select\nlibrary: {STUDY}\nidentify_time_s: 5\n", "identify_time_s"),
+    (f"method: identify_select\nlibrary: {STUDY}\nmeasurement_sigmas: {{tension_reel_N: -1}}\n", "tension_reel_N"),
+    ("method: magic\n", "method 'magic'"),
+])
+def test_bad_files(tmp_path, text, match):
+    f = tmp_path / "p.yaml"
+    f.write_text(text)
+    with pytest.raises(ValueError, match=match):
+        NPC.from_file(f)
+
+
+def test_a_member_must_hold_until_the_fit():
+    with pytest.raises(ValueError, match="hold"):
+        IdentifySelect([[[0.0, 0.0], [100.0, 10.0]]])
+
+
+def test_the_shipped_file_loads():
+    pol = NPC.from_file("configs/policies/npc_select_v1.yaml")
+    assert isinstance(pol, IdentifySelect) and pol.name == "npc:npc_select_v1.yaml"
