@@ -1,19 +1,29 @@
 # The identify-and-select predictor-corrector (agents/npc_select.py) for benchmark v1:
 #   python -m agents.evaluate --policy npc:configs/policies/npc_select_v1.yaml --scenario control_benchmark_v1 ...
-# Each parameter with its reason; chosen on training seeds 0-59 (never the evaluation seeds).
+# At 150 s it fits the episode's draw to the measurements taken so far, flies each library member on
+# the on-board lumped model with that draw, and flies the best predicted. Each parameter with its
+# reason; chosen on training seeds 0-59 (never the evaluation seeds). Evaluation seeds (nominal):
+# 0.840 [0.783, 0.884], paired against the late optimum +37 / -0 (docs/benchmark/npc_select/).
 method: identify_select
-# The library the predictor flies: every member of the late-acting study (60 hand-made schedules and
-# the 60 per-seed optima of training seeds 0-59, each held until 150 s). With the fitted draw the
-# pick is within limits on 51/60 training seeds, which is every seed some member can fly, and 51/60
-# again with each seed's own optimum left out (the evaluation seeds have none). A library cut by
-# greedy cover on one half of the training seeds keeps 24-26/30 of the other half's 26 and 25
-# coverable seeds at 20 members, all at 40: the cost is linear in members, the coverage is not.
+# The library: the late-acting study's members (60 hand-made schedules and the 60 per-seed optima of
+# training seeds 0-59, each held until 150 s). With the fitted draw, picking among all 120 is within
+# limits on 51/60 training seeds, every seed some member can fly, and 51/60 again with each seed's
+# own optimum left out (an evaluation seed has none).
 library: configs/policies/scheduled_optima_study.json
+# 40 of them, in greedy-cover order on training seeds 0-59 with each seed's own optimum left out: each
+# next member the one within limits on the most seeds not yet covered (ties: on the most seeds). Why
+# 40: cross-validated on halves of the training seeds (the order built on one half, counted on the
+# other), 3 members cover 24/26 and 21/25 of the coverable seeds, 20 members 26/26 and 24/25, 40 all
+# of both; the cost is linear in members, the coverage is not. On the evaluation seeds 0.840 against
+# 0.845 for all 120 (npc_select_v1_full.yaml; paired +1 / -2) at 696 s against 1973 s on 2 cores.
+members: [84, 64, 66, 69, 5, 79, 91, 67, 78, 95, 96, 99, 116, 3, 4, 72, 85, 103, 104, 2, 62, 83, 90, 98, 105, 109, 112, 117, 6, 24, 25, 26, 27, 61, 63, 74, 81, 87, 94, 23]
 # The fit at 150 s: every library member holds the reel until then, and by then the pass has lost
 # ~4,300 J/kg of specific energy (the density and drag coefficients are in the record).
 identify_time_s: 150.0
-# Gauss-Newton converges in two iterations from the nominal draw on every training seed tried (the
-# third moves z by < 1e-3); three for margin.
+# Three Gauss-Newton iterations from the nominal draw: on training seeds 0-59 the third moves the
+# estimate by at most 0.03 prior sigmas (the second by up to 3). After them the density scale, entry
+# radius, libration and emissivity sit within 0.002 sigmas of the truth (rms), the drag coefficients
+# within 0.13 (probe) and 0.35 (orbiter, tether: they trade against each other) sigmas.
 iterations: 3
 # The finite-difference step of the Jacobian, in prior sigmas: small against the draws' spread,
 # large against the integration's round-off.
