@@ -106,3 +106,21 @@ def test_a_member_must_hold_until_the_fit():
 def test_the_shipped_file_loads():
     pol = NPC.from_file("configs/policies/npc_select_v1.yaml")
     assert isinstance(pol, IdentifySelect) and pol.name == "npc:npc_select_v1.yaml"
+
+
+def test_lane_overrides_fly_as_an_env_made_with_them():
+    """BatchFlyer.fly's per-lane overrides give the numbers of a flyer made with those overrides, and
+    a lane that finished early is not disturbed by the others flying on (lanes of unequal length)."""
+    from agents.ceiling import KNOT_TIMES, BatchFlyer
+
+    fam = _family()
+    ov = {"atmosphere.density_scale": 1.07, "probe.drag_coefficient": 0.97}
+    plain = BatchFlyer(SCN, "none", "lumped")
+    vmax = plain.cfg.command_range[1]
+    X = np.array([np.interp(KNOT_TIMES, [t for t, _ in fam[i]], [v for _, v in fam[i]], left=0.0) / vmax
+                  for i in (84, 50)])
+    got = plain.fly(X, [0, 0], lane_overrides=[ov, {}])
+    made = BatchFlyer(SCN, "none", "lumped", overrides=ov).fly(X[:1], [0])[0]
+    alone = plain.fly(X[1:], [0])[0]
+    assert got[0] == made
+    assert got[1] == alone
