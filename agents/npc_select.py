@@ -76,7 +76,8 @@ class IdentifySelect(Policy):
     batchable = False
 
     def __init__(self, library, identify_time_s: float = 150.0, iterations: int = 3, fd_step_z: float = 0.1,
-                 keys=IDENTIFY_KEYS, measurement_sigmas=None, refine_budget: int = 0, refine_below_score: float = 0.0):
+                 keys=IDENTIFY_KEYS, measurement_sigmas=None, refine_budget: int = 0, refine_below_score: float = 0.0,
+                 fallback: Policy | None = None, max_misfit_rms: float = math.inf):
         if not library:
             raise ValueError("library: at least one member schedule is needed")
         self.library = [np.asarray(m, dtype=float) for m in library]
@@ -110,6 +111,12 @@ class IdentifySelect(Policy):
         if isinstance(refine_below_score, bool) or not isinstance(refine_below_score, (int, float)) or not (
                 math.isfinite(refine_below_score) and -10.0 <= refine_below_score <= 10.0):
             raise ValueError(f"refine_below_score: {refine_below_score!r} must be a number in [-10, 10]")
+        if isinstance(max_misfit_rms, bool) or not isinstance(max_misfit_rms, (int, float)) or not max_misfit_rms > 0:
+            raise ValueError(f"max_misfit_rms: {max_misfit_rms!r} must be a number > 0 (inf: always trust the fit)")
+        if fallback is not None and fallback.mode != "rate":
+            raise ValueError(f"fallback: {fallback.name} commands mode {fallback.mode!r}; a rate policy is needed")
+        self.fallback = fallback
+        self.max_misfit = float(max_misfit_rms)
         self.refine_budget = int(refine_budget)
         self.refine_below = float(refine_below_score)
         self.t_id = float(identify_time_s)
@@ -138,6 +145,14 @@ class IdentifySelect(Policy):
         self.history: list[list[float]] = []
         self.library = list(self._library0)
         self.refined = None
+        self.misfit_rms = math.nan
+        self.fallback_active = False
+        self._fb = None
+        if self.fallback is not None:
+            import copy
+
+            self._fb = copy.deepcopy(self.fallback)
+            self._fb.reset(scenario)
         self.z = None
         self.member = -1
         self.predicted: list[dict] | None = None
@@ -178,12 +193,12 @@ class IdentifySelect(Policy):
             out[key] = float(min(max(v, lo), hi))
         return out
 
-    def _histories(self, zs: list) -> np.ndarray:
+    def _histories(self, zs: list, lanes: int | None = None) -> np.ndarray:
         """The measurement records of the draws ``zs`` flown with the reel held for the recorded
         steps, one lane each: shape (len(zs), steps, measurements)."""
         from tether_env.envs.core import measurements
 
-        env = self._env(len(self.keys) + 1)
+        env = self._env(len(self.keys) + 1 if lanes is None else lanes)
         n_steps = len(self.history)
         n = env.num_envs
         for i in range(n):
@@ -222,6 +237,11 @@ class IdentifySelect(Policy):
             if not np.all(np.isfinite(step)):
                 break
             z = np.clip(z + step, -6.0, 6.0)
+        # how well the fitted draw explains the record (rms of the weighted residuals; noise-free
+        # measurements: ~0.01-1 where the model is the truth, hundreds where it cannot be)
+        H = self._histories([z], lanes=1)[0]
+        r = np.where(finite, (H - data) / self.m_sigma, np.nan)[finite]
+        self.misfit_rms = float(np.sqrt(np.mean(r ** 2))) if np.all(np.isfinite(r)) else math.inf
         return z
 
     def predict(self, z) -> list[dict]:
@@ -246,6 +266,15 @@ class IdentifySelect(Policy):
     # --- the policy ----------------------------------------------------------------------------
     def command(self, m: dict) -> float:
         t = m["t_s"]
+        if self.fallback_active:
+            return self._fb.command(m)
+        fb_cmd = None
+        if self._fb is not None and self.member < 0:
+            # the fallback sees every measurement from the start (its observer needs them), and is
+            # told the hold actually sent, so that it can take over at the fit as if it had flown
+            fb_cmd = self._fb.command(m)
+            if hasattr(self._fb, "cmd"):
+                self._fb.cmd = 0.0
         if self.member < 0:
             if t > 0.0:
                 self.history.append([m[k] for k in self.m_keys])
@@ -254,6 +283,13 @@ class IdentifySelect(Policy):
             from .fit_scheduled import robust_score
 
             self.z = self.identify()
+            if self.misfit_rms > self.max_misfit and self._fb is not None:
+                # the on-board model cannot explain the record (e.g. an altitude-varying density, which
+                # one scale does not describe): its predictions are not trusted, the fallback flies
+                self.fallback_active = True
+                if hasattr(self._fb, "cmd"):
+                    self._fb.cmd = fb_cmd
+                return fb_cmd
             self.predicted = self.predict(self.z)
             scores = [robust_score(r) for r in self.predicted]
             self.member = int(np.argmin(scores))
@@ -302,7 +338,7 @@ class IdentifySelect(Policy):
 
     # --- file ------------------------------------------------------------------------------------
     FILE_KEYS = ("method", "library", "members", "identify_time_s", "iterations", "fd_step_z", "measurement_sigmas",
-                 "refine_budget", "refine_below_score")
+                 "refine_budget", "refine_below_score", "fallback", "max_misfit_rms")
 
     @classmethod
     def from_mapping(cls, path: Path, raw: dict) -> IdentifySelect:
@@ -328,7 +364,16 @@ class IdentifySelect(Policy):
                 or any(isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < len(family) for i in members)):
             raise ValueError(f"{path}: members must be a non-empty list of indices in [0, {len(family) - 1}]")
         kw = {k: raw[k] for k in ("identify_time_s", "iterations", "fd_step_z", "measurement_sigmas", "refine_budget",
-                                  "refine_below_score") if k in raw}
+                                  "refine_below_score", "max_misfit_rms") if k in raw}
+        if "fallback" in raw:  # an npc parameter file flown when the fit does not explain the record
+            fb = next((c for c in (path.parent / str(raw["fallback"]), ROOT / str(raw["fallback"])) if c.is_file()), None)
+            if fb is None:
+                raise ValueError(f"{path}: fallback {raw['fallback']!r}: no such npc parameter file")
+            from .npc import NPC
+
+            kw["fallback"] = NPC.from_file(fb)
+            if isinstance(kw["fallback"], IdentifySelect):
+                raise ValueError(f"{path}: fallback {raw['fallback']!r}: an identify_select file cannot be the fallback")
         try:
             pol = cls([family[i] for i in members], **kw)
         except (ValueError, TypeError) as exc:

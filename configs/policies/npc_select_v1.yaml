@@ -38,3 +38,15 @@ measurement_sigmas:
   temperature_max_K: 0.05
   cm_radius_m: 1.0
   radial_velocity_m_s: 0.01
+# Model validation: where the fitted draw does not explain the record (rms of the weighted residuals
+# above max_misfit_rms) the on-board model is not the truth and its predictions are not trusted; the
+# fallback flies instead (it has seen every measurement from the start, and was told the hold sent).
+# With the simulator as the model and noise-free measurements the misfit is 0.02-0.60 on nominal
+# training seeds 0-29, and 139-2,300 on `gram` training seeds 60-81 (fitted-model density
+# perturbations: one scale cannot describe an altitude-varying density); 10 sits far from both.
+# Measured before the gate, on the gram evaluation tier this file's fit-and-select flew 0.355, barely
+# above passive (0.345): its failures over the limits, the deeper atmosphere denser than the fit.
+max_misfit_rms: 10.0
+# The fallback: the dumbbell predictor-corrector on the late optimum (npc_v1.yaml: nominal 0.670,
+# gram 0.515), which estimates one density scale online and corrects for it as the pass goes on.
+fallback: configs/policies/npc_v1.yaml

@@ -87,6 +87,8 @@ def test_values_invert_the_prior():
     (f"method: identify_select\nlibrary: {STUDY}\nmembers: []\n", "members"),
     (f"method: identify_select\nlibrary: {STUDY}\nwhatever: 1\n", "unknown identify_select parameter 'whatever'"),
     (f"method: identify_select\nlibrary: {STUDY}\niterations: 0\n", "iterations"),
+    (f"method: identify_select\nlibrary: {STUDY}\nfallback: nope.yaml\n", "fallback"),
+    (f"method: identify_select\nlibrary: {STUDY}\nmax_misfit_rms: 0\n", "max_misfit_rms"),
     (f"method: identify_select\nlibrary: {STUDY}\nidentify_time_s: 5\n", "identify_time_s"),
     (f"method: identify_select\nlibrary: {STUDY}\nmeasurement_sigmas: {{tension_reel_N: -1}}\n", "tension_reel_N"),
     ("method: magic\n", "method 'magic'"),
@@ -124,3 +126,26 @@ def test_lane_overrides_fly_as_an_env_made_with_them():
     alone = plain.fly(X[1:], [0])[0]
     assert got[0] == made
     assert got[1] == alone
+
+
+def test_a_record_the_model_cannot_explain_hands_over_to_the_fallback():
+    """On a `gram` training seed (an altitude-varying density: one scale cannot fit it) the fit's misfit
+    is far above the shipped gate, and the episode is the fallback's own, bit for bit; on a nominal
+    seed the fit explains the record (misfit < 1) and the library flies."""
+    pol = NPC.from_file("configs/policies/npc_select_v1.yaml")
+    fb = NPC.from_file("configs/policies/npc_v1.yaml")
+    env = TetherAerocaptureEnv(scenario=SCN, dispersions="gram")
+    r = run_episode(env, pol, seed=61)
+    assert pol.fallback_active and pol.misfit_rms > 10 * pol.max_misfit
+    r_fb = run_episode(env, fb, seed=61)
+    assert (r["eccentricity"], r["max_tension_N"], r["outcome"]) == (r_fb["eccentricity"], r_fb["max_tension_N"], r_fb["outcome"])
+    pol.fallback = None  # nominal: no hand-over whatever the gate
+    pol.reset(load_scenario(SCN))
+    env = TetherAerocaptureEnv(scenario=SCN, dispersions="nominal")
+    env.reset(seed=3)
+    pol.reset(env.cfg.scenario)
+    for _ in range(150):
+        env.step(env.command_to_action(0.0))
+        pol.history.append([env.measurements()[k] for k in pol.m_keys])
+    pol.identify()
+    assert pol.misfit_rms < 1.0
