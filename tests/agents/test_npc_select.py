@@ -149,3 +149,19 @@ def test_a_record_the_model_cannot_explain_hands_over_to_the_fallback():
         pol.history.append([env.measurements()[k] for k in pol.m_keys])
     pol.identify()
     assert pol.misfit_rms < 1.0
+
+
+def test_refinement_searches_the_on_board_model_and_is_per_episode():
+    """Training seed 8, where no member of a 3-member library is predicted within limits: the CMA-ES
+    refinement flies at most its budget on the on-board model, ends no worse than the best member's
+    predicted score, flies its result, and the next episode starts from the 3 members again."""
+    fam = _family()
+    pol = IdentifySelect([fam[84], fam[64], fam[66]], refine_budget=24)
+    env = TetherAerocaptureEnv(scenario=SCN, dispersions="nominal")
+    run_episode(env, pol, seed=8)
+    ref = pol.refined
+    assert ref is not None and 12 <= ref["episodes"] <= 24
+    assert ref["score"] <= ref["start_score"]
+    assert (pol.member == 3) == (ref["score"] < ref["start_score"])
+    pol.reset(env.cfg.scenario)
+    assert len(pol.library) == 3 and pol.refined is None
