@@ -3,7 +3,8 @@
 # At 150 s it fits the episode's draw to the measurements taken so far, flies each library member on
 # the on-board lumped model with that draw, and flies the best predicted. Each parameter with its
 # reason; chosen on training seeds 0-59 (never the evaluation seeds). Evaluation seeds (nominal):
-# 0.840 [0.783, 0.884], paired against the late optimum +37 / -0 (docs/benchmark/npc_select/).
+# 0.840 [0.783, 0.884], paired against the late optimum +37 / -0; gram 0.515 (every seed falls back to
+# npc_v1.yaml, below), docs/benchmark/npc_select/.
 method: identify_select
 # The library: the late-acting study's members (60 hand-made schedules and the 60 per-seed optima of
 # training seeds 0-59, each held until 150 s). With the fitted draw, picking among all 120 is within
