@@ -70,18 +70,7 @@ def study(seeds: list[int], family, sense_time_s: float, scenario: str = "contro
             "feasible": feasible.tolist(), "violation": violation.tolist()}
 
 
-#: margins scaled so that each is 1 at a comfortable distance from its limit (tension 5 % below the
-#: working limit, apoapsis 30 % below the band's top, temperature 3 % below its limit)
-MARGIN_SCALES = {"margin_tension": 0.05, "margin_apoapsis": 0.3, "margin_temperature": 0.03}
-
-
-def robust_score(r: dict) -> float:
-    """What the per-seed optimum minimises: the violation where a schedule is not within limits, else
-    minus its smallest scaled margin (so among feasible schedules the one furthest from every limit
-    wins: the one most likely to fly a neighbouring draw too)."""
-    if not r["feasible"]:
-        return float(r["violation"])
-    return -min(float(r[k] or 0.0) / v for k, v in MARGIN_SCALES.items())
+from .flyer import MARGIN_SCALES, robust_score  # noqa: E402,F401  (re-exported: they moved)
 
 
 def optimum_members(seeds: list[int], sense_time_s: float, budget: int = 96, scenario: str = "control_benchmark_v1",

@@ -147,7 +147,14 @@ class NPC(Policy):
         if method == "identify_select":  # identify the draw, predict a library, fly the best
             from .npc_select import IdentifySelect
 
-            return IdentifySelect.from_mapping(path, {"method": method, **raw})
+            fallback = None
+            if "fallback" in raw:  # an npc file of its own, beside this one or from the root
+                found = next((c for c in (path.parent / str(raw["fallback"]), ROOT / str(raw["fallback"]))
+                              if c.is_file()), None)
+                if found is None:
+                    raise ValueError(f"{path}: fallback {raw['fallback']!r}: no such npc parameter file")
+                fallback = cls.from_file(found)
+            return IdentifySelect.from_mapping(path, {"method": method, **raw}, fallback=fallback)
         if method != "bias":
             raise ValueError(f"{path}: method {method!r}: expected 'bias' (this class: the base schedule plus a "
                              "corrected bias) or 'identify_select' (agents.npc_select)")

@@ -169,7 +169,7 @@ class IdentifySelect(Policy):
     def _flyer(self):
         key = (self._fp, "flyer")
         if key not in _ENVS:
-            from .ceiling import BatchFlyer
+            from .flyer import BatchFlyer
 
             _ENVS[key] = BatchFlyer(self.scenario, "none", self.scenario.model.kind)
         return _ENVS[key]
@@ -246,7 +246,7 @@ class IdentifySelect(Policy):
 
     def predict(self, z) -> list[dict]:
         """Every library member flown from t = 0 on the on-board model with the draw ``z``."""
-        from .ceiling import KNOT_TIMES
+        from .flyer import KNOT_TIMES
 
         flyer = self._flyer()
         vmax = flyer.cfg.command_range[1]
@@ -255,7 +255,7 @@ class IdentifySelect(Policy):
         return flyer.fly(X, [0] * len(X), lane_overrides=[ov] * len(X))
 
     def _member_command(self, t: float) -> float:
-        from .ceiling import KNOT_TIMES
+        from .flyer import KNOT_TIMES
 
         vmax = self._flyer().cfg.command_range[1]
         m = self.library[self.member]
@@ -280,7 +280,7 @@ class IdentifySelect(Policy):
                 self.history.append([m[k] for k in self.m_keys])
             if t < self.t_id - 1e-6:
                 return 0.0
-            from .fit_scheduled import robust_score
+            from .flyer import robust_score
 
             self.z = self.identify()
             if self.misfit_rms > self.max_misfit and self._fb is not None:
@@ -306,8 +306,7 @@ class IdentifySelect(Policy):
         ``-refine_below_score`` (scaled margin). The result replaces the member if it predicts better."""
         import cma
 
-        from .ceiling import KNOT_TIMES, POPSIZE
-        from .fit_scheduled import robust_score
+        from .flyer import KNOT_TIMES, POPSIZE, robust_score
 
         flyer = self._flyer()
         vmax = flyer.cfg.command_range[1]
@@ -341,10 +340,11 @@ class IdentifySelect(Policy):
                  "refine_budget", "refine_below_score", "fallback", "max_misfit_rms")
 
     @classmethod
-    def from_mapping(cls, path: Path, raw: dict) -> IdentifySelect:
+    def from_mapping(cls, path: Path, raw: dict, fallback: Policy | None = None) -> IdentifySelect:
         """From an ``npc:`` parameter file with ``method: identify_select``: ``library`` a JSON file
         with a ``family`` list of members (``configs/policies/scheduled_optima_study.json``),
-        ``members`` the indices flown (all when absent)."""
+        ``members`` the indices flown (all when absent); ``fallback``: the policy of the file's
+        ``fallback`` key, loaded by :meth:`agents.npc.NPC.from_file` (which reads this file)."""
         from .common import ROOT
 
         for key in raw:
@@ -366,14 +366,11 @@ class IdentifySelect(Policy):
         kw = {k: raw[k] for k in ("identify_time_s", "iterations", "fd_step_z", "measurement_sigmas", "refine_budget",
                                   "refine_below_score", "max_misfit_rms") if k in raw}
         if "fallback" in raw:  # an npc parameter file flown when the fit does not explain the record
-            fb = next((c for c in (path.parent / str(raw["fallback"]), ROOT / str(raw["fallback"])) if c.is_file()), None)
-            if fb is None:
-                raise ValueError(f"{path}: fallback {raw['fallback']!r}: no such npc parameter file")
-            from .npc import NPC
-
-            kw["fallback"] = NPC.from_file(fb)
-            if isinstance(kw["fallback"], IdentifySelect):
+            if fallback is None:
+                raise ValueError(f"{path}: fallback {raw['fallback']!r}: load the file with agents.npc.NPC.from_file")
+            if isinstance(fallback, IdentifySelect):
                 raise ValueError(f"{path}: fallback {raw['fallback']!r}: an identify_select file cannot be the fallback")
+            kw["fallback"] = fallback
         try:
             pol = cls([family[i] for i in members], **kw)
         except (ValueError, TypeError) as exc:
