@@ -26,6 +26,14 @@ state and the draw; both are in the first 150 s of measurements.
    optimum's objective: inside every limit by the largest scaled margin, else the smallest
    violation; :func:`agents.fit_scheduled.robust_score`) is flown from ``identify_time_s`` on.
 
+4. **Model validation** (``max_misfit_rms``, ``fallback``): the rms of the weighted residuals at the
+   fitted draw says whether the on-board model explains the record at all (0.02-0.60 on nominal
+   training seeds, hundreds on ``gram`` ones, whose altitude-varying density one scale cannot
+   describe). Above the gate the predictions are not trusted and the ``fallback`` policy (an npc
+   file, fed every measurement from the start and told the hold that was sent) flies on exactly as
+   it would have alone. Optionally (``refine_budget``) a CMA-ES search on the on-board model
+   refines the knots after the fit where no member is predicted within limits.
+
 What it assumes, stated because a flight system would not have it: the on-board model *is* the
 simulator (no model-form error) and the measurements are noise free (the environment has no
 sensor noise). Under those assumptions the fit recovers the density scale, entry radius, libration
