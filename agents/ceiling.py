@@ -55,7 +55,7 @@ import numpy as np
 from .common import benchmark_fingerprint, model_choices
 
 # the flyer and its constants live in agents.flyer (a leaf: the policies use it too); re-exported
-from .flyer import FAILURES, KNOT_TIMES, N_KNOTS, POPSIZE, BatchFlyer  # noqa: E402,F401
+from .flyer import FAILURES, KNOT_TIMES, N_KNOTS, POPSIZE, BatchFlyer  # noqa: F401
 
 REASONS = ("escapes_however_flown", "over_tension_limit_however_flown", "temperature", "other")
 

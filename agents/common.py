@@ -78,6 +78,14 @@ def snapshot_changes(old: dict, new: dict, prefix: str = "") -> list[str]:
     return [] if old == new else [prefix.rstrip(".")]
 
 
+def find_beside(path, value):
+    """The file ``value`` names, looked up beside the parameter file ``path``, else from the
+    repository root; None if neither exists."""
+    from pathlib import Path
+
+    return next((c for c in (Path(path).parent / str(value), ROOT / str(value)) if c.is_file()), None)
+
+
 def read_parameter_file(path, spec: str, what: str) -> tuple:
     """``(path, mapping)`` of a policy's YAML parameter file (``spec``: the policy prefix, ``npc``,
     ``scheduled``): ValueError naming the file for a missing file, unparsable YAML or a non-mapping."""

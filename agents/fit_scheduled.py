@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .flyer import MARGIN_SCALES, robust_score  # noqa: F401  (re-exported: they moved here from this module)
+
 
 # --- the fit: the family flown on training seeds, the table chosen by leave-one-out -----------------
 def family_members() -> list[list[list[float]]]:
@@ -70,7 +72,6 @@ def study(seeds: list[int], family, sense_time_s: float, scenario: str = "contro
             "feasible": feasible.tolist(), "violation": violation.tolist()}
 
 
-from .flyer import MARGIN_SCALES, robust_score  # noqa: E402,F401  (re-exported: they moved)
 
 
 def optimum_members(seeds: list[int], sense_time_s: float, budget: int = 96, scenario: str = "control_benchmark_v1",

@@ -140,7 +140,7 @@ class NPC(Policy):
         :attr:`FILE_KEYS`; ``base_schedule`` is a schedule file, relative to the parameter file's
         folder or the repository root. ValueError naming the file and key for anything else."""
 
-        from .common import ROOT, read_parameter_file
+        from .common import find_beside, read_parameter_file
 
         path, raw = read_parameter_file(path, "npc", f"NPC parameters ({', '.join(cls.FILE_KEYS)})")
         method = raw.pop("method", "bias")
@@ -149,10 +149,15 @@ class NPC(Policy):
 
             fallback = None
             if "fallback" in raw:  # an npc file of its own, beside this one or from the root
-                found = next((c for c in (path.parent / str(raw["fallback"]), ROOT / str(raw["fallback"]))
-                              if c.is_file()), None)
+                found = find_beside(path, raw["fallback"])
                 if found is None:
                     raise ValueError(f"{path}: fallback {raw['fallback']!r}: no such npc parameter file")
+                # checked before it is loaded: an identify_select fallback (this file itself, say)
+                # would load its own fallback in turn
+                _, fb_raw = read_parameter_file(found, "npc", "NPC parameters")
+                if fb_raw.get("method", "bias") != "bias":
+                    raise ValueError(f"{path}: fallback {raw['fallback']!r}: must be an npc file of method 'bias', "
+                                     f"not {fb_raw.get('method')!r}")
                 fallback = cls.from_file(found)
             return IdentifySelect.from_mapping(path, {"method": method, **raw}, fallback=fallback)
         if method != "bias":
@@ -160,7 +165,7 @@ class NPC(Policy):
                              "corrected bias) or 'identify_select' (agents.npc_select)")
 
         def find(key: str, value, what: str) -> Path:  # beside the parameter file, else from the root
-            found = next((c for c in (path.parent / str(value), ROOT / str(value)) if c.is_file()), None)
+            found = find_beside(path, value)
             if found is None:
                 raise ValueError(f"{path}: {key} {value!r}: no such {what} file")
             return found

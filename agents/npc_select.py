@@ -68,12 +68,6 @@ MEASUREMENT_SIGMAS = {"specific_energy_J_kg": 0.05, "probe_altitude_m": 1.0, "te
 _ENVS: dict = {}  # per process: (scenario fingerprint, lanes) -> vector env (built once, reused)
 
 
-def _fingerprint(scenario) -> str:
-    from tether_env.scenario import to_dict
-
-    return json.dumps(to_dict(scenario), sort_keys=True, default=str)
-
-
 class IdentifySelect(Policy):
     """Identify the draw from the first ``identify_time_s`` of measurements, predict the library on
     the on-board model, fly the best member (module docstring). ``library``: the members, each a
@@ -88,6 +82,9 @@ class IdentifySelect(Policy):
                  fallback: Policy | None = None, max_misfit_rms: float = math.inf):
         if not library:
             raise ValueError("library: at least one member schedule is needed")
+        if isinstance(identify_time_s, bool) or not isinstance(identify_time_s, (int, float)) or not (
+                math.isfinite(identify_time_s) and 10.0 <= identify_time_s <= 400.0):
+            raise ValueError(f"identify_time_s: {identify_time_s!r} must be a number in [10, 400] s")
         self.library = [np.asarray(m, dtype=float) for m in library]
         for i, m in enumerate(self.library):
             if m.ndim != 2 or m.shape[1] != 2 or len(m) < 1 or not np.all(np.isfinite(m)) or np.any(np.diff(m[:, 0]) <= 0):
@@ -96,8 +93,6 @@ class IdentifySelect(Policy):
             if np.any(early != 0.0):
                 raise ValueError(f"library[{i}]: a member must hold (0 m/s) until identify_time_s "
                                  f"({identify_time_s:g} s): the fit flies the held reel")
-        if not (math.isfinite(identify_time_s) and 10.0 <= identify_time_s <= 400.0):
-            raise ValueError(f"identify_time_s: {identify_time_s!r} must be in [10, 400] s")
         if isinstance(iterations, bool) or not isinstance(iterations, int) or not 1 <= iterations <= 10:
             raise ValueError(f"iterations: {iterations!r} must be an integer in [1, 10]")
         if not (math.isfinite(fd_step_z) and 1e-3 <= fd_step_z <= 1.0):
@@ -149,7 +144,7 @@ class IdentifySelect(Policy):
                 section, field = key.split(".")
                 self._prior.append((key, kind, float(raw[section][field]), disp.width(scenario, par)))
         self._prior.sort(key=lambda p: self.keys.index(p[0]))
-        self._fp = _fingerprint(scenario)
+        self._fp = json.dumps(raw, sort_keys=True, default=str)  # the per-process env cache's key
         self.history: list[list[float]] = []
         self.library = list(self._library0)
         self.refined = None
@@ -252,24 +247,22 @@ class IdentifySelect(Policy):
         self.misfit_rms = float(np.sqrt(np.mean(r ** 2))) if np.all(np.isfinite(r)) else math.inf
         return z
 
-    def predict(self, z) -> list[dict]:
-        """Every library member flown from t = 0 on the on-board model with the draw ``z``."""
+    def _knots(self, m: np.ndarray) -> np.ndarray:
+        """A member as the flyer flies it: its rate at the knot times, as a fraction of the top speed."""
         from .flyer import KNOT_TIMES
 
-        flyer = self._flyer()
-        vmax = flyer.cfg.command_range[1]
-        X = np.array([np.interp(KNOT_TIMES, m[:, 0], m[:, 1], left=0.0) / vmax for m in self.library])
-        ov = self.values(z)
-        return flyer.fly(X, [0] * len(X), lane_overrides=[ov] * len(X))
+        return np.clip(np.interp(KNOT_TIMES, m[:, 0], m[:, 1], left=0.0) / self._flyer().cfg.command_range[1], -1.0, 1.0)
+
+    def predict(self, z) -> list[dict]:
+        """Every library member flown from t = 0 on the on-board model with the draw ``z``."""
+        X = np.array([self._knots(m) for m in self.library])
+        return self._flyer().fly(X, [0] * len(X), lane_overrides=[self.values(z)] * len(X))
 
     def _member_command(self, t: float) -> float:
         from .flyer import KNOT_TIMES
 
-        vmax = self._flyer().cfg.command_range[1]
-        m = self.library[self.member]
-        # the member as predict() flew it: its knots at KNOT_TIMES, as a fraction of the top speed
-        x = np.interp(KNOT_TIMES, m[:, 0], m[:, 1], left=0.0) / vmax
-        return float(np.interp(t, KNOT_TIMES, np.clip(x, -1.0, 1.0))) * vmax
+        # the member as predict() flew it
+        return float(np.interp(t, KNOT_TIMES, self._flown)) * self._flyer().cfg.command_range[1]
 
     # --- the policy ----------------------------------------------------------------------------
     def command(self, m: dict) -> float:
@@ -301,9 +294,9 @@ class IdentifySelect(Policy):
             self.predicted = self.predict(self.z)
             scores = [robust_score(r) for r in self.predicted]
             self.member = int(np.argmin(scores))
-            self.refined = None
             if self.refine_budget > 0 and scores[self.member] > self.refine_below:
                 self._refine(self.z, self.member, scores[self.member])
+            self._flown = self._knots(self.library[self.member])
         return self._member_command(t)
 
     def _refine(self, z, start: int, start_score: float) -> None:
@@ -319,8 +312,7 @@ class IdentifySelect(Policy):
         flyer = self._flyer()
         vmax = flyer.cfg.command_range[1]
         k = int(np.searchsorted(KNOT_TIMES, self.t_id, side="right"))
-        m = self.library[start]
-        x0 = np.clip(np.interp(KNOT_TIMES, m[:, 0], m[:, 1], left=0.0) / vmax, -1.0, 1.0)
+        x0 = self._knots(self.library[start])
         ov = self.values(z)
         es = cma.CMAEvolutionStrategy(x0[k:], 0.2, {"bounds": [-1.0, 1.0], "popsize": POPSIZE, "seed": 1,
                                                     "verbose": -9, "tolx": 1e-4})
@@ -353,18 +345,20 @@ class IdentifySelect(Policy):
         with a ``family`` list of members (``configs/policies/scheduled_optima_study.json``),
         ``members`` the indices flown (all when absent); ``fallback``: the policy of the file's
         ``fallback`` key, loaded by :meth:`agents.npc.NPC.from_file` (which reads this file)."""
-        from .common import ROOT
+        from .common import find_beside
 
         for key in raw:
             if key not in cls.FILE_KEYS:
                 raise ValueError(f"{path}: unknown identify_select parameter {key!r}; allowed: {', '.join(cls.FILE_KEYS)}")
         if "library" not in raw:
             raise ValueError(f"{path}: library: a JSON file with a 'family' list of member schedules is needed")
-        lib = next((c for c in (path.parent / str(raw["library"]), ROOT / str(raw["library"])) if c.is_file()), None)
+        lib = find_beside(path, raw["library"])
         if lib is None:
             raise ValueError(f"{path}: library {raw['library']!r}: no such file")
         try:
             family = json.loads(lib.read_text())["family"]
+            if not isinstance(family, list):
+                raise TypeError
         except (ValueError, KeyError, TypeError):
             raise ValueError(f"{path}: library {lib}: expected JSON with a 'family' list of member schedules") from None
         members = raw.get("members", list(range(len(family))))
@@ -376,8 +370,6 @@ class IdentifySelect(Policy):
         if "fallback" in raw:  # an npc parameter file flown when the fit does not explain the record
             if fallback is None:
                 raise ValueError(f"{path}: fallback {raw['fallback']!r}: load the file with agents.npc.NPC.from_file")
-            if isinstance(fallback, IdentifySelect):
-                raise ValueError(f"{path}: fallback {raw['fallback']!r}: an identify_select file cannot be the fallback")
             kw["fallback"] = fallback
         try:
             pol = cls([family[i] for i in members], **kw)

@@ -92,6 +92,11 @@ def test_values_invert_the_prior():
     (f"method: identify_select\nlibrary: {STUDY}\nidentify_time_s: 5\n", "identify_time_s"),
     (f"method: identify_select\nlibrary: {STUDY}\nmeasurement_sigmas: {{tension_reel_N: -1}}\n", "tension_reel_N"),
     ("method: magic\n", "method 'magic'"),
+    (f"method: identify_select\nlibrary: {STUDY}\nidentify_time_s: .nan\n", "identify_time_s"),
+    (f"method: identify_select\nlibrary: {STUDY}\nidentify_time_s: '150'\n", "identify_time_s"),
+    ("method: identify_select\nlibrary: configs/policies/npc_v1.yaml\n", "'family' list"),
+    (f"method: identify_select\nlibrary: {STUDY}\nfallback: configs/policies/npc_select_v1.yaml\n",
+     "fallback .*method 'bias'"),
 ])
 def test_bad_files(tmp_path, text, match):
     f = tmp_path / "p.yaml"
@@ -165,3 +170,21 @@ def test_refinement_searches_the_on_board_model_and_is_per_episode():
     assert (pol.member == 3) == (ref["score"] < ref["start_score"])
     pol.reset(env.cfg.scenario)
     assert len(pol.library) == 3 and pol.refined is None
+
+
+def test_a_file_that_is_its_own_fallback_is_refused(tmp_path):
+    """A fallback is checked before it is loaded: a file naming itself is an error, not a recursion."""
+    f = tmp_path / "self.yaml"
+    f.write_text(f"method: identify_select\nlibrary: {STUDY}\nfallback: self.yaml\n")
+    with pytest.raises(ValueError, match="method 'bias'"):
+        NPC.from_file(f)
+
+
+def test_a_library_that_is_not_a_list_is_refused(tmp_path):
+    lib = tmp_path / "lib.json"
+    lib.write_text(json.dumps({"family": {"a": 1}}))
+    f = tmp_path / "p.yaml"
+    f.write_text("method: identify_select\nlibrary: lib.json\n")
+    with pytest.raises(ValueError, match="'family' list"):
+        NPC.from_file(f)
+
