@@ -95,12 +95,16 @@ class IdentifySelect(Policy):
                                  f"({identify_time_s:g} s): the fit flies the held reel")
         if isinstance(iterations, bool) or not isinstance(iterations, int) or not 1 <= iterations <= 10:
             raise ValueError(f"iterations: {iterations!r} must be an integer in [1, 10]")
-        if not (math.isfinite(fd_step_z) and 1e-3 <= fd_step_z <= 1.0):
+        if isinstance(fd_step_z, bool) or not isinstance(fd_step_z, (int, float)) or not (
+                math.isfinite(fd_step_z) and 1e-3 <= fd_step_z <= 1.0):
             raise ValueError(f"fd_step_z: {fd_step_z!r} must be in [0.001, 1] prior sigmas")
         known = {k for k, _, _ in disp.DISPERSIONS["nominal"]}
         for k in keys:
             if k not in known:
                 raise ValueError(f"keys: {k!r} is not a dispersed key; allowed: {', '.join(sorted(known))}")
+        if measurement_sigmas is not None and (not isinstance(measurement_sigmas, dict) or not measurement_sigmas):
+            raise ValueError(f"measurement_sigmas: {measurement_sigmas!r} must be a non-empty mapping of "
+                             "measurement -> sigma (SI)")
         sig = dict(MEASUREMENT_SIGMAS if measurement_sigmas is None else measurement_sigmas)
         from tether_env.policies import MEASUREMENTS
 
