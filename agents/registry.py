@@ -15,6 +15,8 @@ Names::
                           configs/policies/scheduled_v1.yaml: benchmark v1)
     ppo:<run dir or model.zip>   a trained stable-baselines3 agent (agents.policies.PPOPolicy); a bare
                           name or agents/pretrained/<name> is looked up among the shipped agents
+    select:<run dir>      the learned selector (agents.learned_select.LearnedSelect, trained by
+                          agents.train_select); looked up among the shipped agents as ppo: is
 """
 
 from __future__ import annotations
@@ -24,14 +26,16 @@ from pathlib import Path
 from tether_env.policies import Passive, Policy, Schedule
 
 from .common import OPEN_LOOP_OPTIMIZED, PRETRAINED
+from .learned_select import LearnedSelect
 from .npc import NPC
 from .policies import PPOPolicy, TensionSetpoint
 from .scheduled import DragScheduled
 
 #: the names this registry adds to tether_env.policies' own (passive, rate:, tension:, schedule:)
-NAMES = ("open-loop-optimized", "tension-setpoint", "npc", "npc:<file.yaml>", "scheduled:<file.yaml>", "ppo:<run dir>")
+NAMES = ("open-loop-optimized", "tension-setpoint", "npc", "npc:<file.yaml>", "scheduled:<file.yaml>", "ppo:<run dir>",
+         "select:<run dir>")
 _EXPECTED = ("expected passive, schedule:<file.yaml>, open-loop-optimized, tension-setpoint, npc, npc:<file.yaml>, "
-             "scheduled:<file.yaml> or ppo:<run dir>")
+             "scheduled:<file.yaml>, ppo:<run dir> or select:<run dir>")
 
 
 def _ppo_path(arg: str) -> Path:
@@ -59,6 +63,9 @@ def check_policy_spec(name: str) -> None:
         return
     if text.startswith("scheduled:"):
         DragScheduled.from_file(text.partition(":")[2])
+        return
+    if text.startswith("select:"):
+        LearnedSelect.from_run(_ppo_path(text.partition(":")[2]))
         return
     if text.startswith("ppo:"):
         arg = text.partition(":")[2]
@@ -94,6 +101,8 @@ def make_policy(name: str) -> Policy:
         return DragScheduled.from_file(text.partition(":")[2])
     if text.startswith("ppo:"):
         return PPOPolicy(_ppo_path(text.partition(":")[2]))
+    if text.startswith("select:"):
+        return LearnedSelect.from_run(_ppo_path(text.partition(":")[2]))
     raise ValueError(f"--policy {text!r}: {_EXPECTED}")
 
 
