@@ -17,7 +17,7 @@ simulation): it flies as lanes of the vector environment beside the cheap polici
    predicted score flies from then on, open loop.
 3. **Out of distribution** (``max_record_residual``): the training tier's records lie on a thin
    manifold of the feature space (eight dispersed numbers make 90 features: the standardised
-   training features' first 10 principal components leave an rms residual of at most ~0.006). A
+   training features' first 10 principal components leave an rms residual of at most ~0.007). A
    record off it (its residual beyond ``max_record_residual``: e.g. a Mars-GRAM profile, 0.12 and
    up, which no density scale of the training tier produces) is not one the network has learned,
    and the ``fallback`` policy (an npc file, fed every measurement and told the hold that was sent)

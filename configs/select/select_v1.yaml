@@ -25,8 +25,8 @@ score_clip: [-1.5, 2.0]     # the order near the limits matters, not how far pas
 # Out of distribution: the records of the training tier lie on a thin manifold (eight dispersed
 # numbers make the 90 features); a record whose standardised features sit off the training records'
 # first 10 principal components by more than max_record_residual (rms) is not one the network has
-# learned, and npc_v1 (the main job's predictor-corrector) flies instead. 0.03: 5x the largest
-# residual of the training seeds (0.006), a quarter of the smallest of 60 Mars-GRAM training seeds
+# learned, and npc_v1 (the main job's predictor-corrector) flies instead. 0.03: 4x the largest
+# residual of the training seeds (0.007), a quarter of the smallest of 60 Mars-GRAM training seeds
 # (0.12; gram is never trained on, and its evaluation seeds were not looked at to set this).
 fallback: configs/policies/npc_v1.yaml
 ood_components: 10

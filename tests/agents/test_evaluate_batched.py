@@ -17,7 +17,7 @@ from tether_env.policies import Policy, Schedule
 SCENARIO = "control_benchmark_v1"
 POLICIES = ["passive", "schedule:configs/policies/open_loop_v1.yaml", "scheduled:configs/policies/scheduled_v1.yaml",
             "tension-setpoint",
-            "ppo:agents/pretrained/ppo_rate_lumped"]
+            "ppo:agents/pretrained/ppo_rate_lumped", "select:agents/pretrained/select_v1"]
 
 
 def _strip(rows):
