@@ -44,7 +44,8 @@ from .select_data import RECORD_KEYS, fly_dataset, held_records, member_knots
 
 CONFIG_KEYS = ("scenario", "dispersions", "model", "library", "members", "sense_time_s", "train_seeds", "val_seeds",
                "feature_every_s", "hidden", "epochs", "learning_rate", "weight_decay", "batch_size", "score_clip",
-               "input_components", "fallback", "ood_components", "max_record_residual", "seed")
+               "input_components", "fallback", "ood_components", "max_record_residual", "seed",
+               "noise_augment")
 #: the records' per-key scale (SI) before the standardisation: agents.npc_select's measurement weights
 KEY_SCALE = {"specific_energy_J_kg": 0.05, "probe_altitude_m": 1.0, "tension_reel_N": 0.5, "temperature_max_K": 0.05,
              "cm_radius_m": 1.0, "radial_velocity_m_s": 0.01}
@@ -96,6 +97,10 @@ def load_config(path) -> dict:
     z = out["max_record_residual"]
     if z is not None and (isinstance(z, bool) or not isinstance(z, (int, float)) or not z > 0):
         raise ValueError(f"{path}: max_record_residual: {z!r} must be a number > 0 (or null: always trust the network)")
+    na = out.get("noise_augment")
+    if na is not None and (not isinstance(na, dict) or set(na) != {"level", "copies", "sigmas"}
+                           or not isinstance(na["sigmas"], dict) or set(na["sigmas"]) != set(RECORD_KEYS)):
+        raise ValueError(f"{path}: noise_augment: expected {{level, copies, sigmas: {{{', '.join(RECORD_KEYS)}}}}}")
     out["_train"], out["_val"], out["_path"] = tr, va, path
     return out
 
@@ -189,10 +194,25 @@ def train(cfg: dict, out: Path, data_path: Path | None = None, progress: bool = 
     F_all = features(data["records"], nominal, every, scale)
     ok = np.all(np.isfinite(F_all), axis=1)
     tr, va_fit = tr[ok[tr]], va[ok[va]]
-    mean, std = F_all[tr].mean(axis=0), F_all[tr].std(axis=0) + 1e-9
-    Z = (F_all - mean) / std
     Y = np.clip(data["score"], *cfg["score_clip"])
     feas = data["feasible"].astype(bool)
+    bound_tr, bound_va = tr, va  # the library's bounds: over the seeds, whatever the noise
+    aug = cfg.get("noise_augment")
+    if aug:  # a study's option (agents.select_noise): train and validate on records with white noise
+        rng = np.random.default_rng(cfg["seed"])
+        sig = np.array([aug["sigmas"][k] for k in RECORD_KEYS]) * float(aug["level"])
+        recs = data["records"]
+        r_tr = np.concatenate([recs[tr] + rng.standard_normal(recs[tr].shape) * sig for _ in range(int(aug["copies"]))])
+        r_va = recs[va_fit] + rng.standard_normal(recs[va_fit].shape) * sig
+        F_all = np.concatenate([features(r_tr, nominal, every, scale), features(r_va, nominal, every, scale)])
+        Y = np.concatenate([np.tile(Y[tr], (int(aug["copies"]), 1)), Y[va_fit]])
+        feas = np.concatenate([np.tile(feas[tr], (int(aug["copies"]), 1)), feas[va_fit]])
+        tr, va_fit = np.arange(len(r_tr)), len(r_tr) + np.arange(len(r_va))
+        bound = data["feasible"].astype(bool)
+    else:
+        bound = feas
+    mean, std = F_all[tr].mean(axis=0), F_all[tr].std(axis=0) + 1e-9
+    Z = (F_all - mean) / std
     # the training records' principal subspace: the out-of-distribution gate's reference
     _, sv, Vt = np.linalg.svd(Z[tr], full_matrices=False)
     for key in ("ood_components", "input_components"):
@@ -224,10 +244,10 @@ def train(cfg: dict, out: Path, data_path: Path | None = None, progress: bool = 
              **({"input_basis": in_basis, "input_scale": in_scale} if k_in else {}), **arrays)
     best = max(curve, key=lambda c: (c["val_selection_rate"], -c["val_loss"]))
     # what the data itself allows: some member within limits (the library's bound), the best single member
-    bound = {"val_library_bound": float(np.mean(feas[va].any(axis=1))),
-             "train_library_bound": float(np.mean(feas[tr].any(axis=1))),
-             "val_best_single_member": float(np.max(feas[va].mean(axis=0))),
-             "val_nominal_train_best_member": float(np.mean(feas[va, int(np.argmax(feas[tr].mean(axis=0)))]))}
+    bound = {"val_library_bound": float(np.mean(bound[bound_va].any(axis=1))),
+             "train_library_bound": float(np.mean(bound[bound_tr].any(axis=1))),
+             "val_best_single_member": float(np.max(bound[bound_va].mean(axis=0))),
+             "val_nominal_train_best_member": float(np.mean(bound[bound_va, int(np.argmax(bound[bound_tr].mean(axis=0)))]))}
     log = {"best_epoch": best["epoch"], "val_selection_rate": best["val_selection_rate"], **bound,
            "train_seeds": [cfg["_train"][0], cfg["_train"][-1] + 1], "val_seeds": [cfg["_val"][0], cfg["_val"][-1] + 1],
            "members": len(members), "features": int(Z.shape[1]), "data": str(data_path),

@@ -171,3 +171,33 @@ def test_a_longer_data_file_gives_its_first_seeds_without_flying(tmp_path):
     first = fly_dataset(SCN, "nominal", [fam[84]], [0], out, progress=False)
     assert out.stat().st_mtime_ns == stamp and first["seeds"].tolist() == [0]
     assert np.array_equal(first["records"][0], d["records"][0])
+
+
+def test_the_noise_study_at_level_zero_is_the_evaluation():
+    """The study reads a pick's verdict off the flown library matrix: with no noise its count is the
+    evaluation's own (agents.evaluate flew the shipped selector on the same 200 seeds)."""
+    from agents.select_noise import study
+
+    res = study(SHIPPED, "configs/select/select_v1.yaml", levels=[0.0], draws=1, retrain=False, progress=False)
+    rows = json.load(open("docs/benchmark/learned_select/nominal.json"))["rows"]["select:runs/select/seed1"]
+    assert res["rows"][0]["shipped_mean"] == np.mean([r["within_limits"] for r in rows])
+
+
+def test_noise_has_the_flight_like_sigmas():
+    from agents.select_noise import FLIGHT_SIGMAS, noisy
+
+    x = noisy(np.zeros((400, 150, len(RECORD_KEYS))), RECORD_KEYS, 0.5, np.random.default_rng(0))
+    assert np.allclose(x.std(axis=(0, 1)), [0.5 * FLIGHT_SIGMAS[k] for k in RECORD_KEYS], rtol=0.02)
+
+
+def test_noise_augment_is_checked(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("scenario: control_benchmark_v1\nlibrary: x\ntrain_seeds: [0, 4]\nval_seeds: [4, 6]\n"
+                 "noise_augment: {level: 1}\n")
+    with pytest.raises(ValueError, match="noise_augment"):
+        load_config(p)
+
+
+def test_the_noisy_variant_loads_without_a_gate():
+    pol = make_policy("select:agents/pretrained/select_v1_noisy")
+    assert pol.max_residual == math.inf and pol.batchable

@@ -1,0 +1,143 @@
+"""How much of the learned selector survives sensor noise (a study; the environment has none).
+
+    python -m agents.select_noise --run agents/pretrained/select_v1 --config configs/select/select_v1.yaml
+        [--levels 0 0.01 0.03 0.1 0.3 1] [--draws 5] [--out docs/benchmark/learned_select]
+
+Both selectors (identify-and-select and the learned one) read a noise-free record; a flight system
+would not. This study adds white Gaussian noise to the 150 s record, per sample and per
+measurement, ``level`` x a flight-like one-sigma (:data:`FLIGHT_SIGMAS`), and asks two questions
+on the 200 evaluation seeds:
+
+1. the shipped network, trained on clean records: on how many seeds is its pick within limits?
+2. the same network retrained on noisy records (the training records with fresh noise at the same
+   level, ``augment`` copies each, the config's seed): on how many, and on the clean records?
+
+No episode is flown for the verdicts: every member's verdict on every evaluation seed with its draw
+is already known (``docs/benchmark/learned_select/library_bound_eval.json``, flown by
+:func:`agents.select_data.fly_dataset`), and the member flown after the pick does not depend on the
+record, so a pick's verdict is that matrix's entry (at level 0 the count is the evaluation's, a
+test). The records are flown once (held reel, 150 s a seed). The retraining needs the training
+data's cache (``runs/select/<config>.npz``; ``agents.train_select`` flies it when absent, ~27 min).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+#: a flight-like one-sigma per measurement, per sample (SI): the specific energy from ~1 cm/s of
+#: velocity knowledge at ~4.7 km/s, navigation positions to 100 m and radial velocity to 5 cm/s, a
+#: load cell to ~0.4 % of the 2.6 kN the tether carries at 150 s, a temperature reading to 2 K
+FLIGHT_SIGMAS = {"specific_energy_J_kg": 50.0, "probe_altitude_m": 100.0, "tension_reel_N": 10.0,
+                 "temperature_max_K": 2.0, "cm_radius_m": 100.0, "radial_velocity_m_s": 0.05}
+LEVELS = (0.0, 0.01, 0.03, 0.1, 0.3, 1.0)
+LIBRARY_MATRIX = Path("docs/benchmark/learned_select/library_bound_eval.json")
+
+
+def noisy(records: np.ndarray, keys, level: float, rng: np.random.Generator) -> np.ndarray:
+    """``records`` (..., steps, keys) with white noise of ``level`` x :data:`FLIGHT_SIGMAS`."""
+    sig = np.array([FLIGHT_SIGMAS[k] for k in keys]) * level
+    return records + rng.standard_normal(records.shape) * sig
+
+
+def picks(pol, records: np.ndarray) -> np.ndarray:
+    """The member the policy's network picks for each record (the gate not applied)."""
+    return np.array([pol.select(r) for r in records])
+
+
+def study(run, config, levels=LEVELS, draws: int = 5, augment: int = 4, matrix=LIBRARY_MATRIX,
+          progress: bool = True, retrain: bool = True) -> dict:
+    from tqdm import tqdm
+
+    from .evaluate import eval_seeds
+    from .learned_select import LearnedSelect
+    from .select_data import held_records
+    from .train_select import load_config, train
+
+    pol = LearnedSelect.from_run(run)
+    lib = json.loads(Path(matrix).read_text())
+    seeds = eval_seeds(200)
+    if lib["seeds"] != seeds:
+        raise ValueError(f"{matrix}: its seeds are not the 200 evaluation seeds")
+    feas = np.asarray(lib["feasible"], dtype=bool)
+    if feas.shape[1] != len(pol.members):
+        raise ValueError(f"{matrix}: {feas.shape[1]} members, the network scores {len(pol.members)}")
+    cfg = load_config(config)
+    recs = held_records(cfg["scenario"], cfg["dispersions"], seeds, cfg["sense_time_s"], cfg["model"])
+    rows = []
+    for level in tqdm(levels, desc="noise levels", disable=not progress):
+        rng = np.random.default_rng(12345)
+        shipped = [float(np.mean(feas[np.arange(len(seeds)), picks(pol, noisy(recs, pol.keys, level, rng))]))
+                   for _ in range(draws if level > 0 else 1)]
+        row = {"level": level, "shipped_mean": float(np.mean(shipped)), "shipped_draws": shipped}
+        if level > 0 and retrain:
+            import tempfile
+
+            with tempfile.TemporaryDirectory() as tmp:
+                c = dict(cfg)
+                c["noise_augment"] = {"level": level, "copies": augment, "sigmas": FLIGHT_SIGMAS}
+                train(c, Path(tmp), progress=False)
+                retrained = LearnedSelect.from_run(tmp)
+            rng = np.random.default_rng(12345)
+            r = [float(np.mean(feas[np.arange(len(seeds)), picks(retrained, noisy(recs, pol.keys, level, rng))]))
+                 for _ in range(draws)]
+            clean = float(np.mean(feas[np.arange(len(seeds)), picks(retrained, recs)]))
+            row.update(retrained_mean=float(np.mean(r)), retrained_draws=r, retrained_on_clean=clean)
+        rows.append(row)
+    return {"run": str(run), "config": str(config), "flight_sigmas": FLIGHT_SIGMAS, "draws": draws,
+            "augment": augment, "library_bound": float(np.mean(feas.any(axis=1))), "rows": rows}
+
+
+def plot(res: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = res["rows"]
+    x = [max(r["level"], 3e-3) for r in rows]
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    ax.semilogx(x, [r["shipped_mean"] for r in rows], "o-", label=f"{Path(res['run']).name} as shipped")
+    rr = [r for r in rows if "retrained_mean" in r]
+    ax.semilogx([r["level"] for r in rr], [r["retrained_mean"] for r in rr], "s-", label="retrained on noisy records")
+    ax.axhline(res["library_bound"], color="k", ls="--", label="library bound")
+    ax.set_xlabel("noise, x flight-like sigmas (leftmost point: none)")
+    ax.set_ylabel("evaluation seeds within limits")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m agents.select_noise", description=__doc__.split("\n")[0])
+    ap.add_argument("--run", default="agents/pretrained/select_v1")
+    ap.add_argument("--config", default="configs/select/select_v1.yaml")
+    ap.add_argument("--levels", type=float, nargs="+", default=list(LEVELS))
+    ap.add_argument("--draws", type=int, default=5, help="noise draws per level")
+    ap.add_argument("--augment", type=int, default=4, help="noisy copies of each training record for the retraining")
+    ap.add_argument("--out", default="docs/benchmark/learned_select")
+    ap.add_argument("--no-retrain", action="store_true", help="only the run's own network under noise")
+    ap.add_argument("--name", default="noise_study", help="the output files' stem")
+    a = ap.parse_args(argv)
+    if any(not (lv >= 0.0) for lv in a.levels):
+        ap.error(f"--levels: {a.levels} must be numbers >= 0")
+    if a.draws < 1 or a.augment < 1:
+        ap.error("--draws and --augment must be >= 1")
+    res = study(a.run, a.config, a.levels, a.draws, a.augment, retrain=not a.no_retrain)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{a.name}.json").write_text(json.dumps(res, indent=1))
+    plot(res, out / f"{a.name}.png")
+    for r in res["rows"]:
+        print(f"noise {r['level']:g} x flight sigmas: shipped {r['shipped_mean']:.3f}"
+              + (f", retrained {r['retrained_mean']:.3f} (on clean records {r['retrained_on_clean']:.3f})"
+               if "retrained_mean" in r else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
