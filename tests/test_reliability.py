@@ -126,8 +126,12 @@ def test_sigterm_keeps_finished_rows_and_stops_the_workers(tmp_path, workers, si
     resume and exits 128 + the signal, and no pool worker is left running."""
     psutil = pytest.importorskip("psutil")
     path = tmp_path / "sweep.csv"
+    # the child starts with SIGINT's default disposition: under a non-interactive shell's `cmd &` the
+    # test run itself (and so, through exec, every child) has SIGINT ignored, and an ignored signal
+    # stays ignored, as it should for a sweep a user started that way
     proc = subprocess.Popen(_sweep_cmd(tmp_path, workers), cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         _wait_rows(path, 2, proc)
         children = psutil.Process(proc.pid).children(recursive=True)
