@@ -22,7 +22,10 @@ simulation): it flies as lanes of the vector environment beside the cheap polici
    up, which no density scale of the training tier produces) is not one the network has learned,
    and the ``fallback`` policy (an npc file, fed every measurement and told the hold that was sent)
    flies on, as :mod:`agents.npc_select`'s misfit gate does. A per-feature bound would not do: the
-   Mars-GRAM records' features are no larger than the nominal ones, only inconsistent.
+   Mars-GRAM records' features are no larger than the nominal ones, only inconsistent. Beside it
+   (``max_input_ratio``) a bound on the network's whitened inputs against their training range:
+   the residual gate sees the leading 10 components, the network 16, whose last ones are small and,
+   whitened, large for a record the residual accepts.
 
 A run directory (``agents/pretrained/select_v1``) holds ``model.npz`` (weights, the feature
 standardisation, the members' knots, the nominal record) and ``config.yaml`` (the training
@@ -78,6 +81,9 @@ def features(record: np.ndarray, nominal: np.ndarray, every: int, scale: np.ndar
     included), as a difference from the nominal draw's record, divided per key by ``scale`` (SI
     units made comparable before the standardisation); shape (..., n_points * keys)."""
     rec = np.asarray(record, dtype=float)
+    if rec.shape[-2:] != nominal.shape:
+        raise ValueError(f"features: a record of shape {rec.shape[-2:]} against a nominal record of {nominal.shape} "
+                         "(another control step, sensing time or measurement list)")
     n = rec.shape[-2]
     idx = np.arange(n - 1, -1, -every)[::-1]
     return ((rec[..., idx, :] - nominal[idx, :]) / scale).reshape(*rec.shape[:-2], -1)
@@ -93,7 +99,8 @@ class LearnedSelect(Policy):
     def __init__(self, net: MLP, members: np.ndarray, nominal_record: np.ndarray, record_keys, key_scale,
                  feature_mean, feature_std, feature_every: int, sense_time_s: float = 150.0,
                  vmax_m_s: float = 50.0, ood_basis=None, max_record_residual: float = math.inf,
-                 fallback: Policy | None = None, input_basis=None, input_scale=None):
+                 fallback: Policy | None = None, input_basis=None, input_scale=None, input_abs_max=None,
+                 max_input_ratio: float = math.inf):
         self.net = net
         self.members = np.asarray(members, dtype=float)  # (M, N_KNOTS), fractions of vmax at KNOT_TIMES
         if self.members.ndim != 2 or self.members.shape[1] != len(KNOT_TIMES):
@@ -102,9 +109,18 @@ class LearnedSelect(Policy):
             raise ValueError(f"the network scores {net.n_out} members, the file holds {len(self.members)}")
         if not (isinstance(sense_time_s, (int, float)) and math.isfinite(sense_time_s) and 10.0 <= sense_time_s <= 400.0):
             raise ValueError(f"sense_time_s: {sense_time_s!r} must be a number in [10, 400] s")
-        k = int(np.searchsorted(KNOT_TIMES, sense_time_s, side="right"))
+        # held through the first knot at or after sense_time_s (the flown ramp starts at the knot before)
+        k = int(np.searchsorted(KNOT_TIMES, sense_time_s - 1e-9, side="left")) + 1
         if np.any(self.members[:, :k] != 0.0):
-            raise ValueError(f"members: every member must hold (0 m/s) at the knots up to sense_time_s ({sense_time_s:g} s)")
+            raise ValueError(f"members: every member must hold (0 m/s) at the knots through the first at or after "
+                             f"sense_time_s ({sense_time_s:g} s)")
+        from tether_env.policies import MEASUREMENTS
+
+        bad = [k for k in record_keys if str(k) not in MEASUREMENTS]
+        if bad:
+            raise ValueError(f"record_keys: {bad[0]!r} is not a measurement; allowed: {', '.join(MEASUREMENTS[1:])}")
+        if isinstance(feature_every, bool) or int(feature_every) < 1:
+            raise ValueError(f"feature_every: {feature_every!r} must be an integer >= 1 (control steps)")
         self.nominal = np.asarray(nominal_record, dtype=float)
         self.keys = tuple(str(k) for k in record_keys)
         self.key_scale = np.asarray(key_scale, dtype=float)
@@ -113,7 +129,13 @@ class LearnedSelect(Policy):
         self.every = int(feature_every)
         if self.nominal.ndim != 2 or self.nominal.shape[1] != len(self.keys):
             raise ValueError(f"nominal record: shape {self.nominal.shape} for {len(self.keys)} keys")
+        if self.key_scale.shape != (len(self.keys),) or not np.all(self.key_scale > 0):
+            raise ValueError(f"key_scale: shape {self.key_scale.shape}, expected {len(self.keys)} positive numbers")
         n_feat = len(self.mean)
+        n_points = len(range(self.nominal.shape[0] - 1, -1, -self.every))
+        if n_feat != n_points * len(self.keys):
+            raise ValueError(f"feature standardisation: {n_feat} features, the record gives {n_points} points x "
+                             f"{len(self.keys)} measurements")
         if input_basis is None:
             self.in_basis, self.in_scale = None, None
             if n_feat != net.n_in:
@@ -132,6 +154,16 @@ class LearnedSelect(Policy):
                 or not max_record_residual > 0):
             raise ValueError(f"max_record_residual: {max_record_residual!r} must be a number > 0 "
                              "(inf or null: always trust the network)")
+        self.in_abs_max = None if input_abs_max is None else np.asarray(input_abs_max, dtype=float)
+        if self.in_abs_max is not None and self.in_abs_max.shape != (net.n_in,):
+            raise ValueError(f"input_abs_max: shape {self.in_abs_max.shape} for {net.n_in} inputs")
+        if isinstance(max_input_ratio, bool) or not isinstance(max_input_ratio, (int, float)) or not max_input_ratio > 0:
+            raise ValueError(f"max_input_ratio: {max_input_ratio!r} must be a number > 0 (inf or null: no bound)")
+        if math.isfinite(max_input_ratio) and self.in_abs_max is None:
+            raise ValueError("max_input_ratio: the model file holds no input_abs_max (retrain with agents.train_select)")
+        if (math.isfinite(max_record_residual) or math.isfinite(max_input_ratio)) and fallback is None:
+            raise ValueError("max_record_residual / max_input_ratio: a gate needs a fallback policy to hand over to")
+        self.max_input_ratio = float(max_input_ratio)
         if fallback is not None and fallback.mode != "rate":
             raise ValueError(f"fallback: {fallback.name} commands mode {fallback.mode!r}; a rate policy is needed")
         self.sense_t = float(sense_time_s)
@@ -155,12 +187,23 @@ class LearnedSelect(Policy):
         if not path.is_file():
             raise ValueError(f"select:{run}: no {MODEL_FILE}; expected a run directory of agents.train_select")
         cfg_path = run / "config.yaml"
-        cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else {}
+        if not cfg_path.is_file():
+            raise ValueError(f"select:{run}: no config.yaml (its gate and fallback); expected a run directory of "
+                             "agents.train_select")
+        cfg = yaml.safe_load(cfg_path.read_text())
         if not isinstance(cfg, dict):
             raise ValueError(f"{cfg_path}: expected a mapping")
         d = np.load(path)
-        n_layers = int(d["n_layers"])
-        net = MLP([(d[f"W{i}"], d[f"b{i}"]) for i in range(n_layers)])
+        try:
+            n_layers = int(d["n_layers"])
+            net = MLP([(d[f"W{i}"], d[f"b{i}"]) for i in range(n_layers)])
+            need = ("members", "nominal_record", "record_keys", "key_scale", "feature_mean", "feature_std",
+                    "feature_every", "sense_time_s", "vmax_m_s")
+            missing = [k for k in need if k not in d.files]
+            if missing:
+                raise KeyError(missing[0])
+        except KeyError as exc:
+            raise ValueError(f"select:{run}: {MODEL_FILE} lacks {exc.args[0]!r}; retrain with agents.train_select") from None
         fallback = None
         fb = cfg.get("fallback")
         if fb is not None:
@@ -171,11 +214,13 @@ class LearnedSelect(Policy):
                 raise ValueError(f"{cfg_path}: fallback {fb!r}: no such file")
             fallback = NPC.from_file(fb_path)
         max_r = cfg.get("max_record_residual", math.inf)
+        max_in = cfg.get("max_input_ratio", math.inf)
         try:
             pol = cls(net, d["members"], d["nominal_record"], d["record_keys"], d["key_scale"], d["feature_mean"],
                       d["feature_std"], int(d["feature_every"]), float(d["sense_time_s"]), float(d["vmax_m_s"]),
                       d["ood_basis"] if "ood_basis" in d else None, math.inf if max_r is None else max_r, fallback,
-                      d["input_basis"] if "input_basis" in d else None, d["input_scale"] if "input_scale" in d else None)
+                      d["input_basis"] if "input_basis" in d else None, d["input_scale"] if "input_scale" in d else None,
+                      d["input_abs_max"] if "input_abs_max" in d else None, math.inf if max_in is None else max_in)
         except (ValueError, TypeError) as exc:
             raise ValueError(f"select:{run}: {exc}") from None
         pol.name = f"select:{run.name}"
@@ -187,6 +232,7 @@ class LearnedSelect(Policy):
         self.member = -1
         self.scores = None
         self.record_residual = math.nan
+        self.input_ratio = math.nan
         self.fallback_active = False
         self._fb = None
         if self.fallback is not None:
@@ -205,12 +251,16 @@ class LearnedSelect(Policy):
             raise ValueError(f"{self.name}: a record of {record.shape[0]} steps where the network was trained on "
                              f"{self.nominal.shape[0]} (another control step, or sense_time_s)")
         x = self.standardised(record)
-        if not np.all(np.isfinite(x)):  # an episode that ended before the pick: nothing to learn from
-            self.record_residual, self.scores = math.inf, np.zeros(self.net.n_out)
-            return 0
+        if not np.all(np.isfinite(x)):  # a measurement the network was trained on is missing here
+            bad = [k for j, k in enumerate(self.keys) if not np.all(np.isfinite(record[:, j]))]
+            raise ValueError(f"{self.name}: the record's {', '.join(bad)} is not finite (e.g. the temperature "
+                             "without the thermal model); the network was trained on it")
         self.record_residual = float(np.sqrt(np.mean((x - (x @ self.basis.T) @ self.basis) ** 2)))
         # the network's inputs: the leading principal components of the training features, whitened
-        self.scores = self.net(x if self.in_basis is None else (self.in_basis @ x) / self.in_scale)
+        u = x if self.in_basis is None else (self.in_basis @ x) / self.in_scale
+        # how far outside the training inputs' range (per input: |u| over the training maximum)
+        self.input_ratio = float(np.max(np.abs(u) / self.in_abs_max)) if self.in_abs_max is not None else math.nan
+        self.scores = self.net(u)
         return int(np.argmin(self.scores))
 
     def command(self, m: dict) -> float:
@@ -230,7 +280,8 @@ class LearnedSelect(Policy):
             if t < self.sense_t - 1e-6:
                 return 0.0
             pick = self.select(np.asarray(self.history, dtype=float))
-            if self.record_residual > self.max_residual and self._fb is not None:
+            out = self.record_residual > self.max_residual or self.input_ratio > self.max_input_ratio
+            if out and self._fb is not None:
                 self.fallback_active = True
                 if hasattr(self._fb, "cmd"):
                     self._fb.cmd = fb_cmd

@@ -14,6 +14,7 @@ resumes where it stopped; the seeds are training seeds (never the evaluation see
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -35,12 +36,19 @@ def member_knots(member, vmax: float) -> np.ndarray:
 
 
 def check_holds(members, sense_time_s: float) -> None:
-    """ValueError unless every member holds (0 m/s) until ``sense_time_s``."""
+    """ValueError unless every member holds (0 m/s) until ``sense_time_s``, as flown: its knots at
+    :data:`KNOT_TIMES` up to the first at or after ``sense_time_s`` are 0 (a knot's ramp starts at
+    the knot before it)."""
+    k = int(np.searchsorted(KNOT_TIMES, sense_time_s - 1e-9, side="left")) + 1
     for i, m in enumerate(members):
         m = np.asarray(m, dtype=float)
+        if m.ndim != 2 or m.shape[1] != 2 or len(m) < 1 or not np.all(np.isfinite(m)) or np.any(np.diff(m[:, 0]) <= 0):
+            raise ValueError(f"library member {i}: expected [[time_s, rate_m_s], ...] with increasing finite times")
         early = np.interp(np.arange(0.0, sense_time_s + 0.5), m[:, 0], m[:, 1], left=0.0)
-        if np.any(early != 0.0):
-            raise ValueError(f"library member {i}: must hold (0 m/s) until the sensing time ({sense_time_s:g} s)")
+        knots = np.interp(KNOT_TIMES[:k], m[:, 0], m[:, 1], left=0.0)
+        if np.any(early != 0.0) or np.any(knots != 0.0):
+            raise ValueError(f"library member {i}: must hold (0 m/s) until the sensing time ({sense_time_s:g} s), "
+                             f"at the flown knots too (through {KNOT_TIMES[min(k, len(KNOT_TIMES)) - 1]:g} s)")
 
 
 def held_records(scenario, dispersions: str, seeds: list[int], sense_time_s: float, model: str = "lumped",
@@ -58,7 +66,8 @@ def held_records(scenario, dispersions: str, seeds: list[int], sense_time_s: flo
     if n != len(seeds):
         raise ValueError(f"seeds: {len(seeds)} for a vector environment of {n} lanes")
     env.reset(seed=[int(s) for s in seeds])
-    n_steps = int(round(sense_time_s / env.cfg.ctrl_dt_s))
+    # the policy picks at the first control step at or after sense_time_s: the record it then holds
+    n_steps = int(math.ceil(sense_time_s / env.cfg.ctrl_dt_s - 1e-9))
     H = np.full((n, n_steps, len(keys)), np.nan)
     hold = np.zeros((n, 1), np.float32)
     alive = np.ones(n, dtype=bool)
@@ -90,12 +99,25 @@ def fly_dataset(scenario: str, dispersions: str, members: list, seeds: list[int]
     n_m = len(X)
     fields = ("score", "feasible", "violation", "margin_tension", "margin_temperature", "margin_apoapsis")
     have: dict[str, list] = {"seeds": [], "records": [], **{f: [] for f in fields}}
+    meta = {"scenario": str(scenario), "dispersions": str(dispersions), "model": str(model),
+            "sense_time_s": float(sense_time_s), "record_keys": list(RECORD_KEYS)}
     if out.exists():
         old = np.load(out)
+        # a cache of other flights is an error, never silently reused or overwritten (it holds
+        # tens of minutes of flying)
+        old_meta = json.loads(str(old["meta"])) if "meta" in old.files else None
+        why = None
+        if old_meta != meta:
+            diff = [k for k in meta if old_meta is None or old_meta.get(k) != meta[k]]
+            why = "it records no flight settings" if old_meta is None else f"its {', '.join(diff)} differ"
+        elif old["knots"].shape != X.shape or not np.array_equal(old["knots"], X):
+            why = "its members differ"
         m = min(len(old["seeds"]), len(seeds))  # the common prefix: resumed, or a longer file's first seeds
-        if old["knots"].shape == X.shape and np.array_equal(old["knots"], X) and \
-                [int(s) for s in old["seeds"][:m]] == [int(s) for s in seeds[:m]]:
-            have = {k: list(old[k][:m]) for k in have}
+        if why is None and [int(s) for s in old["seeds"][:m]] != [int(s) for s in seeds[:m]]:
+            why = "its seeds are not a prefix of these (or these of its)"
+        if why is not None:
+            raise ValueError(f"data cache {out}: {why}; remove it or name another file (--data)")
+        have = {k: list(old[k][:m]) for k in have}
     todo = [int(s) for s in seeds[len(have["seeds"]):]]
     from tqdm import tqdm
 
@@ -121,7 +143,8 @@ def fly_dataset(scenario: str, dispersions: str, members: list, seeds: list[int]
                 have[f].append([math.nan if r[f] is None else float(r[f]) for r in rows])
         arrays = {k: np.asarray(v) for k, v in have.items()}
         tmp = out.with_suffix(".tmp.npz")
-        np.savez_compressed(tmp, knots=X, sense_time_s=sense_time_s, record_keys=np.array(RECORD_KEYS), **arrays)
+        np.savez_compressed(tmp, knots=X, sense_time_s=sense_time_s, record_keys=np.array(RECORD_KEYS),
+                            meta=json.dumps(meta), **arrays)
         tmp.replace(out)
         bar.update(len(chunk))
     bar.close()

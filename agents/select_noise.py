@@ -66,6 +66,16 @@ def study(run, config, levels=LEVELS, draws: int = 5, augment: int = 4, matrix=L
     if feas.shape[1] != len(pol.members):
         raise ValueError(f"{matrix}: {feas.shape[1]} members, the network scores {len(pol.members)}")
     cfg = load_config(config)
+    import yaml
+
+    from .common import find_beside
+
+    lib_file = find_beside(cfg["_path"], cfg["library"])
+    want = cfg.get("members")
+    if want is None and lib_file is not None and lib_file.suffix in (".yaml", ".yml"):
+        want = yaml.safe_load(lib_file.read_text()).get("members")
+    if want is not None and list(want) != list(lib["members"]):
+        raise ValueError(f"{matrix}: flown for the members {lib['members'][:5]}..., the config's library is another")
     recs = held_records(cfg["scenario"], cfg["dispersions"], seeds, cfg["sense_time_s"], cfg["model"])
     rows = []
     for level in tqdm(levels, desc="noise levels", disable=not progress):

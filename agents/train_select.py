@@ -44,8 +44,8 @@ from .select_data import RECORD_KEYS, fly_dataset, held_records, member_knots
 
 CONFIG_KEYS = ("scenario", "dispersions", "model", "library", "members", "sense_time_s", "train_seeds", "val_seeds",
                "feature_every_s", "hidden", "epochs", "learning_rate", "weight_decay", "batch_size", "score_clip",
-               "input_components", "fallback", "ood_components", "max_record_residual", "seed",
-               "noise_augment")
+               "input_components", "fallback", "ood_components", "max_record_residual", "max_input_ratio",
+               "seed", "noise_augment")
 #: the records' per-key scale (SI) before the standardisation: agents.npc_select's measurement weights
 KEY_SCALE = {"specific_energy_J_kg": 0.05, "probe_altitude_m": 1.0, "tension_reel_N": 0.5, "temperature_max_K": 0.05,
              "cm_radius_m": 1.0, "radial_velocity_m_s": 0.01}
@@ -77,7 +77,8 @@ def load_config(path) -> dict:
         raise ValueError(f"{path}: train_seeds and val_seeds overlap")
     out = {"dispersions": "nominal", "model": "lumped", "sense_time_s": 150.0, "feature_every_s": 10, "hidden": [128, 128],
            "epochs": 400, "learning_rate": 1e-3, "weight_decay": 1e-4, "batch_size": 64, "score_clip": [-1.5, 2.0],
-           "input_components": 16, "fallback": None, "ood_components": 10, "max_record_residual": None, "seed": 1, **cfg}
+           "input_components": 16, "fallback": None, "ood_components": 10, "max_record_residual": None,
+           "max_input_ratio": None, "seed": 1, **cfg}
     for key, lo, hi in (("sense_time_s", 10.0, 400.0), ("learning_rate", 1e-6, 1.0), ("weight_decay", 0.0, 1.0)):
         v = out[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and lo <= v <= hi):
@@ -94,13 +95,29 @@ def load_config(path) -> dict:
     if (not isinstance(c, list) or len(c) != 2 or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in c)
             or not c[0] < c[1]):
         raise ValueError(f"{path}: score_clip: {c!r} must be [low, high] with low < high")
-    z = out["max_record_residual"]
-    if z is not None and (isinstance(z, bool) or not isinstance(z, (int, float)) or not z > 0):
-        raise ValueError(f"{path}: max_record_residual: {z!r} must be a number > 0 (or null: always trust the network)")
+    for key in ("max_record_residual", "max_input_ratio"):
+        z = out[key]
+        if z is not None and (isinstance(z, bool) or not isinstance(z, (int, float)) or not z > 0):
+            raise ValueError(f"{path}: {key}: {z!r} must be a number > 0 (or null: always trust the network)")
+    gated = out["max_record_residual"] is not None or out["max_input_ratio"] is not None
+    if gated and out["fallback"] is None:
+        raise ValueError(f"{path}: max_record_residual / max_input_ratio: a gate needs a fallback (an npc file)")
+    if out["fallback"] is not None:
+        from .common import find_beside
+
+        if find_beside(path, out["fallback"]) is None:
+            raise ValueError(f"{path}: fallback {out['fallback']!r}: no such file")
     na = out.get("noise_augment")
-    if na is not None and (not isinstance(na, dict) or set(na) != {"level", "copies", "sigmas"}
-                           or not isinstance(na["sigmas"], dict) or set(na["sigmas"]) != set(RECORD_KEYS)):
-        raise ValueError(f"{path}: noise_augment: expected {{level, copies, sigmas: {{{', '.join(RECORD_KEYS)}}}}}")
+    if na is not None:
+        shape_ok = (isinstance(na, dict) and set(na) == {"level", "copies", "sigmas"} and isinstance(na["sigmas"], dict)
+                    and set(na["sigmas"]) == set(RECORD_KEYS))
+        if not shape_ok:
+            raise ValueError(f"{path}: noise_augment: expected {{level, copies, sigmas: {{{', '.join(RECORD_KEYS)}}}}}")
+        nums = [na["level"], *na["sigmas"].values()]
+        if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0) for v in nums):
+            raise ValueError(f"{path}: noise_augment: level and sigmas must be finite numbers >= 0")
+        if isinstance(na["copies"], bool) or not isinstance(na["copies"], int) or not 1 <= na["copies"] <= 100:
+            raise ValueError(f"{path}: noise_augment: copies: {na['copies']!r} must be an integer in [1, 100]")
     out["_train"], out["_val"], out["_path"] = tr, va, path
     return out
 
@@ -117,11 +134,21 @@ def library_members(cfg: dict) -> list:
     members = cfg.get("members")
     if lib.suffix in (".yaml", ".yml"):
         raw = yaml.safe_load(lib.read_text())
-        inner = find_beside(lib, raw["library"])
+        inner = find_beside(lib, raw["library"]) if isinstance(raw, dict) and "library" in raw else None
+        if inner is None:
+            raise ValueError(f"{path}: library {lib}: an npc identify_select file naming an existing 'library' is needed")
         members = raw.get("members") if members is None else members
         lib = inner
-    family = json.loads(Path(lib).read_text())["family"]
+    try:
+        family = json.loads(Path(lib).read_text())["family"]
+        if not isinstance(family, list) or not family:
+            raise TypeError
+    except (ValueError, KeyError, TypeError, OSError):
+        raise ValueError(f"{path}: library {lib}: expected JSON with a non-empty 'family' list of member schedules") from None
     members = list(range(len(family))) if members is None else members
+    if (not isinstance(members, list) or not members
+            or any(isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < len(family) for i in members)):
+        raise ValueError(f"{path}: members must be a non-empty list of indices in [0, {len(family) - 1}]")
     return [family[i] for i in members]
 
 
@@ -193,7 +220,11 @@ def train(cfg: dict, out: Path, data_path: Path | None = None, progress: bool = 
     va = np.array([pos[s] for s in cfg["_val"]])
     F_all = features(data["records"], nominal, every, scale)
     ok = np.all(np.isfinite(F_all), axis=1)
-    tr, va_fit = tr[ok[tr]], va[ok[va]]
+    if not ok[np.concatenate([tr, va])].all():
+        bad = int((~ok[np.concatenate([tr, va])]).sum())
+        raise ValueError(f"{cfg['_path']}: {bad} seeds' records are not finite (an impact before the sensing time, "
+                         "or a measurement the model does not make, e.g. the temperature without the thermal model)")
+    va_fit = va
     Y = np.clip(data["score"], *cfg["score_clip"])
     feas = data["feasible"].astype(bool)
     bound_tr, bound_va = tr, va  # the library's bounds: over the seeds, whatever the noise
@@ -215,10 +246,11 @@ def train(cfg: dict, out: Path, data_path: Path | None = None, progress: bool = 
     Z = (F_all - mean) / std
     # the training records' principal subspace: the out-of-distribution gate's reference
     _, sv, Vt = np.linalg.svd(Z[tr], full_matrices=False)
+    rank = int(np.sum(sv > 1e-9 * sv[0]))
     for key in ("ood_components", "input_components"):
-        if cfg[key] > len(Vt):
-            raise ValueError(f"{cfg['_path']}: {key}: {cfg[key]} principal components from {len(Vt)} training seeds "
-                             f"(at most {len(Vt)})")
+        if cfg[key] > rank:
+            raise ValueError(f"{cfg['_path']}: {key}: {cfg[key]} principal components, but the training features have "
+                             f"rank {rank} (the training records, noisy copies included)")
     basis = Vt[:cfg["ood_components"]]
     # the network's inputs: the leading principal components, whitened (0: the features themselves)
     k_in = cfg["input_components"]
@@ -241,6 +273,7 @@ def train(cfg: dict, out: Path, data_path: Path | None = None, progress: bool = 
     np.savez(out / MODEL_FILE, n_layers=len(layers), members=knots, nominal_record=nominal,
              record_keys=np.array(RECORD_KEYS), key_scale=scale, feature_mean=mean, feature_std=std,
              feature_every=every, sense_time_s=cfg["sense_time_s"], vmax_m_s=vmax, ood_basis=basis,
+             input_abs_max=np.abs(X[tr]).max(axis=0),
              **({"input_basis": in_basis, "input_scale": in_scale} if k_in else {}), **arrays)
     best = max(curve, key=lambda c: (c["val_selection_rate"], -c["val_loss"]))
     # what the data itself allows: some member within limits (the library's bound), the best single member
@@ -308,7 +341,11 @@ def main(argv=None) -> int:
     except (ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    log = train(cfg, Path(a.out), a.data, progress=not a.no_progress)
+    try:
+        log = train(cfg, Path(a.out), a.data, progress=not a.no_progress)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     print(f"best epoch {log['best_epoch']}: validation seeds within limits {log['val_selection_rate']:.3f} "
           f"(library bound {log['val_library_bound']:.3f}, best single member {log['val_nominal_train_best_member']:.3f}); "
           f"data {log['wall_s']['data']:.0f} s, fit {log['wall_s']['fit']:.0f} s")

@@ -31,4 +31,9 @@ score_clip: [-1.5, 2.0]     # the order near the limits matters, not how far pas
 fallback: configs/policies/npc_v1.yaml
 ood_components: 10
 max_record_residual: 0.03
+# And a bound on the network's inputs: the residual gate sees the leading 10 components, the network
+# 16, whose last ones have training spreads of 0.001-0.02 and so, whitened, become large for a record
+# the residual still accepts. A record whose whitened input exceeds twice the largest the training
+# seeds gave (on any of the 16) is also handed to npc_v1: the network would extrapolate.
+max_input_ratio: 2.0
 seed: 1

@@ -201,3 +201,54 @@ def test_noise_augment_is_checked(tmp_path):
 def test_the_noisy_variant_loads_without_a_gate():
     pol = make_policy("select:agents/pretrained/select_v1_noisy")
     assert pol.max_residual == math.inf and pol.batchable
+
+
+def test_a_cache_of_other_flights_is_an_error_not_reused(tmp_path):
+    fam = _family()
+    out = tmp_path / "d.npz"
+    fly_dataset(SCN, "nominal", [fam[84]], [0], out, progress=False)
+    with pytest.raises(ValueError, match="dispersions differ"):
+        fly_dataset(SCN, "hard", [fam[84]], [0], out, progress=False)
+    with pytest.raises(ValueError, match="members differ"):
+        fly_dataset(SCN, "nominal", [fam[64]], [0], out, progress=False)
+    with pytest.raises(ValueError, match="prefix"):
+        fly_dataset(SCN, "nominal", [fam[84]], [1], out, progress=False)
+
+
+def test_a_member_must_hold_through_the_flown_knot():
+    """Sensing at 160 s: a member starting at 160 s is flown from the knots, whose ramp to 200 s
+    starts at 150 s, so it does not hold until the pick."""
+    from agents.select_data import check_holds
+
+    with pytest.raises(ValueError, match="flown knots"):
+        check_holds([[[160.0, 0.0], [200.0, 10.0]]], 160.0)
+    check_holds([[[200.0, 0.0], [250.0, 10.0]]], 160.0)
+
+
+def test_a_gate_needs_a_fallback():
+    with pytest.raises(ValueError, match="fallback"):
+        _policy(_family()[84:86], [0.0, 1.0], max_record_residual=0.1)
+
+
+def test_the_input_bound_hands_over_to_the_fallback():
+    fb = NPC.from_file("configs/policies/npc_v1.yaml")
+    n_in = 15 * len(RECORD_KEYS)
+    pol = _policy(_family()[84:86], [0.0, 1.0], fallback=fb, input_abs_max=np.full(n_in, 1e-12), max_input_ratio=1.0)
+    run_episode(TetherAerocaptureEnv(scenario=SCN, dispersions="nominal"), pol, seed=4)
+    assert pol.fallback_active and pol.input_ratio > 1.0
+
+
+def test_a_record_with_a_missing_measurement_is_a_clear_error():
+    pol = _policy(_family()[84:85], [0.0])
+    rec = np.zeros((150, len(RECORD_KEYS)))
+    rec[:, RECORD_KEYS.index("temperature_max_K")] = np.nan
+    with pytest.raises(ValueError, match="temperature_max_K"):
+        pol.select(rec)
+
+
+def test_a_run_directory_without_its_config_is_refused(tmp_path):
+    import shutil
+
+    shutil.copy(f"{SHIPPED}/model.npz", tmp_path / "model.npz")
+    with pytest.raises(ValueError, match="config.yaml"):
+        make_policy(f"select:{tmp_path}")

@@ -16,6 +16,7 @@ input_components: 16
 fallback: configs/policies/npc_v1.yaml
 ood_components: 10
 max_record_residual: 0.03
+max_input_ratio: 2.0
 seed: 1
 scenario: control_benchmark_v1
 library: configs/policies/npc_select_v1.yaml

@@ -16,6 +16,7 @@ input_components: 16
 fallback: null
 ood_components: 10
 max_record_residual: null
+max_input_ratio: null
 seed: 2
 scenario: control_benchmark_v1
 library: configs/policies/npc_select_v1.yaml
