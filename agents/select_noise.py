@@ -101,6 +101,43 @@ def study(run, config, levels=LEVELS, draws: int = 5, augment: int = 4, matrix=L
             "augment": augment, "library_bound": float(np.mean(feas.any(axis=1))), "rows": rows}
 
 
+def npc_select_under_noise(n_seeds: int, level: float, flight_weights: bool, matrix=LIBRARY_MATRIX,
+                           npc_file: str = "configs/policies/npc_select_v1.yaml") -> dict:
+    """The identify-and-select fit (:mod:`agents.npc_select`) on the first ``n_seeds`` evaluation
+    seeds' records with the noise of ``level``: its picks' verdicts from the same matrix (its members
+    are the matrix's), the gate not applied. ``flight_weights``: the fit weighs the residuals by the
+    noise's own sigmas (the right weights for noisy data) instead of the file's ~1e-4 of each signal.
+    ~7 CPU-s a seed."""
+    from tether_env.scenario import load_scenario
+
+    from .evaluate import eval_seeds
+    from .flyer import robust_score
+    from .npc import NPC
+    from .select_data import held_records
+
+    pol = NPC.from_file(npc_file)
+    if flight_weights:
+        pol.m_sigma = np.array([FLIGHT_SIGMAS[k] for k in pol.m_keys])
+    pol.fallback = None
+    lib = json.loads(Path(matrix).read_text())
+    seeds = eval_seeds(200)[:n_seeds]
+    feas = np.asarray(lib["feasible"], dtype=bool)[:n_seeds]
+    scn = load_scenario("control_benchmark_v1")
+    recs = held_records("control_benchmark_v1", "nominal", seeds, 150.0)
+    if level > 0:
+        recs = noisy(recs, pol.m_keys, level, np.random.default_rng(12345))
+    ok, misfit = [], []
+    for i, r in enumerate(recs):
+        pol.reset(scn)
+        pol.history = [list(x) for x in r]
+        z = pol.identify()
+        pick = int(np.argmin([robust_score(p) for p in pol.predict(z)]))
+        ok.append(bool(feas[i, pick]))
+        misfit.append(pol.misfit_rms)
+    return {"seeds": n_seeds, "level": level, "flight_weights": flight_weights, "within_limits": int(sum(ok)),
+            "misfit_median": float(np.median(misfit)), "misfit_max": float(np.max(misfit))}
+
+
 def plot(res: dict, path: Path) -> None:
     import matplotlib
 
@@ -132,11 +169,23 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="docs/benchmark/learned_select")
     ap.add_argument("--no-retrain", action="store_true", help="only the run's own network under noise")
     ap.add_argument("--name", default="noise_study", help="the output files' stem")
+    ap.add_argument("--npc-select", type=int, default=0, metavar="N",
+                    help="instead: the identify-and-select fit on the first N evaluation seeds at each level, "
+                         "with the file's weights and with the noise's (~7 CPU-s a seed each)")
     a = ap.parse_args(argv)
     if any(not (lv >= 0.0) for lv in a.levels):
         ap.error(f"--levels: {a.levels} must be numbers >= 0")
     if a.draws < 1 or a.augment < 1:
         ap.error("--draws and --augment must be >= 1")
+    if a.npc_select:
+        rows = [npc_select_under_noise(a.npc_select, lv, w) for lv in a.levels for w in (False, True)]
+        for r in rows:
+            print(f"npc_select, noise {r['level']:g} x flight sigmas, {'noise' if r['flight_weights'] else 'file'} "
+                  f"weights: {r['within_limits']}/{r['seeds']} within limits (misfit median {r['misfit_median']:.3g})")
+        out = Path(a.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "npc_select_noise.json").write_text(json.dumps(rows, indent=1))
+        return 0
     res = study(a.run, a.config, a.levels, a.draws, a.augment, retrain=not a.no_retrain)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
