@@ -34,7 +34,6 @@ config, ``fallback`` and ``max_record_residual`` among it).
 
 from __future__ import annotations
 
-import copy
 import math
 from pathlib import Path
 
@@ -43,6 +42,7 @@ import numpy as np
 from tether_env.policies import Policy
 
 from .flyer import KNOT_TIMES
+from .hold_pick import HoldThenPick
 
 MODEL_FILE = "model.npz"
 
@@ -89,10 +89,9 @@ def features(record: np.ndarray, nominal: np.ndarray, every: int, scale: np.ndar
     return ((rec[..., idx, :] - nominal[idx, :]) / scale).reshape(*rec.shape[:-2], -1)
 
 
-class LearnedSelect(Policy):
+class LearnedSelect(HoldThenPick):
     """Hold, record, pick the member the network scores best at ``sense_time_s`` (module docstring)."""
 
-    mode = "rate"
     name = "select"
     batchable = True
 
@@ -228,16 +227,10 @@ class LearnedSelect(Policy):
 
     # --- the policy ----------------------------------------------------------------------------
     def reset(self, scenario) -> None:
-        self.history: list[list[float]] = []
-        self.member = -1
+        self.reset_hold(scenario)
         self.scores = None
         self.record_residual = math.nan
         self.input_ratio = math.nan
-        self.fallback_active = False
-        self._fb = None
-        if self.fallback is not None:
-            self._fb = copy.deepcopy(self.fallback)
-            self._fb.reset(scenario)
 
     def standardised(self, record: np.ndarray) -> np.ndarray:
         """The network's input for a held record (steps, keys)."""
@@ -263,29 +256,22 @@ class LearnedSelect(Policy):
         self.scores = self.net(u)
         return int(np.argmin(self.scores))
 
-    def command(self, m: dict) -> float:
-        t = m["t_s"]
-        if self.fallback_active:
-            return self._fb.command(m)
-        fb_cmd = None
-        if self._fb is not None and self.member < 0:
-            # the fallback sees every measurement from the start and is told the hold sent (as in
-            # agents.npc_select), so that it can take over at the pick as if it had flown alone
-            fb_cmd = self._fb.command(m)
-            if hasattr(self._fb, "cmd"):
-                self._fb.cmd = 0.0
-        if self.member < 0:
-            if t > 0.0:
-                self.history.append([m[k] for k in self.keys])
-            if t < self.sense_t - 1e-6:
-                return 0.0
-            pick = self.select(np.asarray(self.history, dtype=float))
-            out = self.record_residual > self.max_residual or self.input_ratio > self.max_input_ratio
-            if out and self._fb is not None:
-                self.fallback_active = True
-                if hasattr(self._fb, "cmd"):
-                    self._fb.cmd = fb_cmd
-                return fb_cmd
-            self.member = pick
+    # HoldThenPick (agents.hold_pick): hold and record until sense_time_s, then pick or hand over
+    @property
+    def pick_time_s(self) -> float:
+        return self.sense_t
+
+    @property
+    def record_keys(self) -> tuple:
+        return self.keys
+
+    def pick(self, record: np.ndarray) -> int | None:
+        """The network's member for ``record``; None where the record is out of distribution (either
+        gate) and a fallback is there to fly."""
+        member = self.select(record)
+        out = self.record_residual > self.max_residual or self.input_ratio > self.max_input_ratio
+        return None if out and self._fb is not None else member
+
+    def member_command(self, t: float) -> float:
         # the member as the training data's flyer flew it (agents.flyer.BatchFlyer)
         return float(np.interp(t, KNOT_TIMES, self.members[self.member])) * self.vmax

@@ -56,6 +56,8 @@ import numpy as np
 from tether_env import dispersions as disp
 from tether_env.policies import Policy
 
+from .hold_pick import HoldThenPick
+
 #: the dispersed keys the fit estimates (the ``nominal`` set's, less the expansion coefficient: a
 #: 1e-6/K scatter moves no verdict and is not observable in 150 s)
 IDENTIFY_KEYS = ("atmosphere.density_scale", "approach.initial_radius_km", "tether.alpha0_deg",
@@ -68,12 +70,11 @@ MEASUREMENT_SIGMAS = {"specific_energy_J_kg": 0.05, "probe_altitude_m": 1.0, "te
 _ENVS: dict = {}  # per process: (scenario fingerprint, lanes) -> vector env (built once, reused)
 
 
-class IdentifySelect(Policy):
+class IdentifySelect(HoldThenPick):
     """Identify the draw from the first ``identify_time_s`` of measurements, predict the library on
     the on-board model, fly the best member (module docstring). ``library``: the members, each a
     list of ``[time_s, rate_m_s]`` knots (holding, 0 m/s, until ``identify_time_s``)."""
 
-    mode = "rate"
     name = "npc-identify-select"
     batchable = False
 
@@ -149,19 +150,11 @@ class IdentifySelect(Policy):
                 self._prior.append((key, kind, float(raw[section][field]), disp.width(scenario, par)))
         self._prior.sort(key=lambda p: self.keys.index(p[0]))
         self._fp = json.dumps(raw, sort_keys=True, default=str)  # the per-process env cache's key
-        self.history: list[list[float]] = []
+        self.reset_hold(scenario)
         self.library = list(self._library0)
         self.refined = None
         self.misfit_rms = math.nan
-        self.fallback_active = False
-        self._fb = None
-        if self.fallback is not None:
-            import copy
-
-            self._fb = copy.deepcopy(self.fallback)
-            self._fb.reset(scenario)
         self.z = None
-        self.member = -1
         self.predicted: list[dict] | None = None
 
     def _env(self, n: int):
@@ -180,6 +173,14 @@ class IdentifySelect(Policy):
 
             _ENVS[key] = BatchFlyer(self.scenario, "none", self.scenario.model.kind)
         return _ENVS[key]
+
+    @property
+    def pick_time_s(self) -> float:  # HoldThenPick's names for the fit's time and measurements
+        return self.t_id
+
+    @property
+    def record_keys(self) -> tuple:
+        return self.m_keys
 
     # --- the draw, in prior sigmas ---------------------------------------------------------------
     def values(self, z) -> dict:
@@ -262,53 +263,38 @@ class IdentifySelect(Policy):
         X = np.array([self._knots(m) for m in self.library])
         return self._flyer().fly(X, [0] * len(X), lane_overrides=[self.values(z)] * len(X))
 
-    def _member_command(self, t: float) -> float:
+    def member_command(self, t: float) -> float:
         from .flyer import KNOT_TIMES
 
         # the member as predict() flew it
         return float(np.interp(t, KNOT_TIMES, self._flown)) * self._flyer().cfg.command_range[1]
 
-    # --- the policy ----------------------------------------------------------------------------
-    def command(self, m: dict) -> float:
-        t = m["t_s"]
-        if self.fallback_active:
-            return self._fb.command(m)
-        fb_cmd = None
-        if self._fb is not None and self.member < 0:
-            # the fallback sees every measurement from the start (its observer needs them), and is
-            # told the hold actually sent, so that it can take over at the fit as if it had flown
-            fb_cmd = self._fb.command(m)
-            if hasattr(self._fb, "cmd"):
-                self._fb.cmd = 0.0
-        if self.member < 0:
-            if t > 0.0:
-                self.history.append([m[k] for k in self.m_keys])
-            if t < self.t_id - 1e-6:
-                return 0.0
-            from .flyer import robust_score
+    # --- the policy (agents.hold_pick.HoldThenPick: hold, record, pick or hand over) -----------------
+    def pick(self, record: np.ndarray) -> int | None:
+        """Identify the draw from ``record`` (the policy's ``history``), predict the library, the best
+        member; None where the fit's misfit is above the gate and a fallback is there to fly."""
+        from .flyer import robust_score
 
-            self.z = self.identify()
-            if self.misfit_rms > self.max_misfit and self._fb is not None:
-                # the on-board model cannot explain the record (e.g. an altitude-varying density, which
-                # one scale does not describe): its predictions are not trusted, the fallback flies
-                self.fallback_active = True
-                if hasattr(self._fb, "cmd"):
-                    self._fb.cmd = fb_cmd
-                return fb_cmd
-            self.predicted = self.predict(self.z)
-            scores = [robust_score(r) for r in self.predicted]
-            self.member = int(np.argmin(scores))
-            if self.refine_budget > 0 and scores[self.member] > self.refine_below:
-                self._refine(self.z, self.member, scores[self.member])
-            self._flown = self._knots(self.library[self.member])
-        return self._member_command(t)
+        self.z = self.identify()
+        if self.misfit_rms > self.max_misfit and self._fb is not None:
+            # the on-board model cannot explain the record (e.g. an altitude-varying density, which
+            # one scale does not describe): its predictions are not trusted, the fallback flies
+            return None
+        self.predicted = self.predict(self.z)
+        scores = [robust_score(r) for r in self.predicted]
+        member = int(np.argmin(scores))
+        if self.refine_budget > 0 and scores[member] > self.refine_below:
+            member = self._refine(self.z, member, scores[member])
+        self._flown = self._knots(self.library[member])
+        return member
 
-    def _refine(self, z, start: int, start_score: float) -> None:
+    def _refine(self, z, start: int, start_score: float) -> int:
         """CMA-ES on the on-board model with the draw ``z`` (the per-seed optimum's search, agents.
         fit_scheduled.optimum_members, with the estimated draw in place of the known one): the knots
         after ``identify_time_s`` free, from the best predicted member, ``refine_budget`` episodes
         at most, stopping at the first predicted within every limit by more than
-        ``-refine_below_score`` (scaled margin). The result replaces the member if it predicts better."""
+        ``-refine_below_score`` (scaled margin). The result replaces the member if it predicts better:
+        the member index to fly."""
         import cma
 
         from .flyer import KNOT_TIMES, POPSIZE, robust_score
@@ -335,9 +321,11 @@ class IdentifySelect(Policy):
             if best_s <= self.refine_below:
                 break
         self.refined = {"episodes": used, "score": best_s, "from_member": start, "start_score": start_score}
-        if best_x is not None:  # fly the refined knots: a new member at the end of the library
-            self.library = [*self.library, np.c_[KNOT_TIMES, best_x * vmax]]
-            self.member = len(self.library) - 1
+        if best_x is None:
+            return start
+        # fly the refined knots: a new member at the end of the library
+        self.library = [*self.library, np.c_[KNOT_TIMES, best_x * vmax]]
+        return len(self.library) - 1
 
     # --- file ------------------------------------------------------------------------------------
     FILE_KEYS = ("method", "library", "members", "identify_time_s", "iterations", "fd_step_z", "measurement_sigmas",

@@ -111,7 +111,6 @@ def npc_select_under_noise(n_seeds: int, level: float, flight_weights: bool, mat
     from tether_env.scenario import load_scenario
 
     from .evaluate import eval_seeds
-    from .flyer import robust_score
     from .npc import NPC
     from .select_data import held_records
 
@@ -128,11 +127,9 @@ def npc_select_under_noise(n_seeds: int, level: float, flight_weights: bool, mat
         recs = noisy(recs, pol.m_keys, level, np.random.default_rng(12345))
     ok, misfit = [], []
     for i, r in enumerate(recs):
-        pol.reset(scn)
+        pol.reset(scn)  # no fallback: the pick is never handed over
         pol.history = [list(x) for x in r]
-        z = pol.identify()
-        pick = int(np.argmin([robust_score(p) for p in pol.predict(z)]))
-        ok.append(bool(feas[i, pick]))
+        ok.append(bool(feas[i, pol.pick(r)]))
         misfit.append(pol.misfit_rms)
     return {"seeds": n_seeds, "level": level, "flight_weights": flight_weights, "within_limits": int(sum(ok)),
             "misfit_median": float(np.median(misfit)), "misfit_max": float(np.max(misfit))}
