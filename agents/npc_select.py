@@ -87,13 +87,9 @@ class IdentifySelect(HoldThenPick):
                 math.isfinite(identify_time_s) and 10.0 <= identify_time_s <= 400.0):
             raise ValueError(f"identify_time_s: {identify_time_s!r} must be a number in [10, 400] s")
         self.library = [np.asarray(m, dtype=float) for m in library]
-        for i, m in enumerate(self.library):
-            if m.ndim != 2 or m.shape[1] != 2 or len(m) < 1 or not np.all(np.isfinite(m)) or np.any(np.diff(m[:, 0]) <= 0):
-                raise ValueError(f"library[{i}]: expected [[time_s, rate_m_s], ...] with increasing finite times")
-            early = np.interp(np.arange(0.0, identify_time_s + 0.5), m[:, 0], m[:, 1], left=0.0)
-            if np.any(early != 0.0):
-                raise ValueError(f"library[{i}]: a member must hold (0 m/s) until identify_time_s "
-                                 f"({identify_time_s:g} s): the fit flies the held reel")
+        from .select_data import check_holds
+
+        check_holds(self.library, float(identify_time_s))  # the fit flies the held reel
         if isinstance(iterations, bool) or not isinstance(iterations, int) or not 1 <= iterations <= 10:
             raise ValueError(f"iterations: {iterations!r} must be an integer in [1, 10]")
         if isinstance(fd_step_z, bool) or not isinstance(fd_step_z, (int, float)) or not (
