@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -174,6 +175,16 @@ def main(argv=None) -> int:
         ap.error(f"--levels: {a.levels} must be numbers >= 0")
     if a.draws < 1 or a.augment < 1:
         ap.error("--draws and --augment must be >= 1")
+    if not 0 <= a.npc_select <= 200:
+        ap.error(f"--npc-select: {a.npc_select} must be in [0, 200] (evaluation seeds with a flown library matrix)")
+    try:
+        return _run(a)
+    except (ValueError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _run(a) -> int:
     if a.npc_select:
         rows = [npc_select_under_noise(a.npc_select, lv, w) for lv in a.levels for w in (False, True)]
         for r in rows:

@@ -63,7 +63,10 @@ def _range(cfg: dict, key: str, path) -> list[int]:
 def load_config(path) -> dict:
     """The training config (module docstring), checked: ValueError naming the file and the key."""
     path = Path(path)
-    cfg = yaml.safe_load(path.read_text())
+    try:
+        cfg = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not YAML ({exc.__class__.__name__})") from None
     if not isinstance(cfg, dict):
         raise ValueError(f"{path}: expected a mapping of {', '.join(CONFIG_KEYS)}")
     bad = [k for k in cfg if k not in CONFIG_KEYS]

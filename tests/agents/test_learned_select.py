@@ -252,3 +252,16 @@ def test_a_run_directory_without_its_config_is_refused(tmp_path):
     shutil.copy(f"{SHIPPED}/model.npz", tmp_path / "model.npz")
     with pytest.raises(ValueError, match="config.yaml"):
         make_policy(f"select:{tmp_path}")
+
+
+def test_the_clis_refuse_bad_input_with_an_error_line(tmp_path, capsys):
+    from agents.select_noise import main as noise_main
+
+    bad = tmp_path / "c.yaml"
+    bad.write_text("a: [1,\n")
+    assert main(["--config", str(bad), "--out", str(tmp_path / "r")]) == 2
+    assert "not YAML" in capsys.readouterr().err
+    assert noise_main(["--run", str(tmp_path), "--no-retrain"]) == 2
+    assert "model.npz" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        noise_main(["--npc-select", "500"])
