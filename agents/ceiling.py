@@ -92,6 +92,19 @@ def structured_starts(vmax_m_s: float) -> np.ndarray:
     return out
 
 
+def held_knots(hold_until_s: float) -> int:
+    """How many leading knots a search holds at zero for the reel held until ``hold_until_s`` (0: none;
+    else a knot time before the last, so the schedule is exactly zero until then and ramps from the
+    knot after it)."""
+    hold = float(hold_until_s)
+    if hold == 0.0:
+        return 0
+    if not (math.isfinite(hold) and hold in KNOT_TIMES[:-1].tolist()):
+        raise ValueError(f"hold_until_s: {hold_until_s!r} must be 0 or a knot time before the last "
+                         f"({', '.join(f'{t:g}' for t in KNOT_TIMES[1:-1])} s)")
+    return int(np.searchsorted(KNOT_TIMES, hold, side="right"))
+
+
 def _classify(tried: list[dict], cfg) -> str:
     """Why no schedule tried was within limits."""
     bound = [r for r in tried if r["success"] and r["outcome"] not in FAILURES]
@@ -105,21 +118,34 @@ def _classify(tried: list[dict], cfg) -> str:
 
 
 def optimize_seed(flyer: BatchFlyer, seed: int, budget: int = 240, verify_step_fraction: float | None = 0.03125,
-                  verify_flyer: BatchFlyer | None = None, warm: np.ndarray | None = None) -> dict:
+                  verify_flyer: BatchFlyer | None = None, warm: np.ndarray | None = None,
+                  hold_until_s: float = 0.0) -> dict:
     """The best schedule for ``seed`` with its draw known (module docstring); deterministic.
 
     ``warm``: knots (in [-1, 1] of the top speed) flown first, e.g. this seed's optimum from an
     earlier run (``--warm-start``); if it is within limits the search stops there (1 episode), else
     it continues with the full ``budget`` on top (the warm schedule stays among the candidates, so
-    CMA-ES starts from it where it is the least violating)."""
+    CMA-ES starts from it where it is the least violating).
+
+    ``hold_until_s``: the *held* ceiling (:func:`held_knots`): the knots up to that time are zero in
+    every schedule tried (the structured starts with them zeroed, duplicates dropped; CMA-ES on the
+    free knots only), the best any policy can do that holds the reel until then. A warm schedule
+    that does not hold is not flown (``warm_ignored`` in the row)."""
     import cma
 
     t0 = time.perf_counter()
     cfg = flyer.cfg
     vmax = cfg.command_range[1]
+    k = held_knots(hold_until_s)
     starts = structured_starts(vmax)
+    if k:
+        starts[:, :k] = 0.0
+        starts = np.array(list(dict.fromkeys(map(tuple, starts))))  # unique, first occurrence's order
     tried: list[dict] = []
     xs: list[np.ndarray] = []
+    warm_ignored = False
+    if warm is not None and k and np.any(np.asarray(warm, dtype=float).reshape(-1)[:k] != 0.0):
+        warm, warm_ignored = None, True
     if warm is not None:
         warm = np.clip(np.asarray(warm, dtype=float).reshape(1, N_KNOTS), -1.0, 1.0)
         r = flyer.fly(warm, [seed])
@@ -142,13 +168,15 @@ def optimize_seed(flyer: BatchFlyer, seed: int, budget: int = 240, verify_step_f
         run(starts)
     best = int(np.argmin([r["violation"] for r in tried]))
     if not tried[best]["feasible"] and budget > len(tried):
-        es = cma.CMAEvolutionStrategy(xs[best], 0.3, {
+        es = cma.CMAEvolutionStrategy(xs[best][k:], 0.3, {
             "bounds": [-1.0, 1.0], "popsize": POPSIZE, "seed": int(seed % (2**31 - 2)) + 1, "verbose": -9,
             "maxfevals": budget - len(tried), "tolfun": 1e-12, "tolx": 1e-6})
         while not es.stop() and len(tried) + POPSIZE <= budget:
-            X = np.asarray(es.ask())
+            Z = np.asarray(es.ask())
+            X = np.zeros((len(Z), N_KNOTS))
+            X[:, k:] = Z
             out = run(X)
-            es.tell(list(X), [r["violation"] for r in out])
+            es.tell(list(Z), [r["violation"] for r in out])
             j = int(np.argmin([r["violation"] for r in tried]))
             best = j
             if tried[j]["feasible"]:
@@ -158,6 +186,8 @@ def optimize_seed(flyer: BatchFlyer, seed: int, budget: int = 240, verify_step_f
            "schedule_knots_m_s": [[float(t), float(x * vmax)] for t, x in zip(KNOT_TIMES, xs[best], strict=True)],
            "best": r, "reason": None if r["feasible"] else _classify(tried, cfg),
            "dispersion": None, "wall_s": None}
+    if warm_ignored:
+        row["warm_ignored"] = True
     if r["feasible"] and verify_flyer is not None:
         fine = verify_flyer.fly(xs[best][None, :], [seed])[0]
         row["fine_step"] = {"step_fraction": verify_step_fraction, "feasible": fine["feasible"],
@@ -172,7 +202,7 @@ _WORKER: dict = {}
 
 
 def _task(args: tuple) -> dict:
-    scenario, dispersions, model, seed, budget, verify, warm = args
+    scenario, dispersions, model, seed, budget, verify, warm, hold = args
     key = (scenario, dispersions, model, verify)
     if key not in _WORKER:
         flyer = BatchFlyer(scenario, dispersions, model)
@@ -180,8 +210,8 @@ def _task(args: tuple) -> dict:
                 if verify else None)
         _WORKER[key] = (flyer, fine)
     flyer, fine = _WORKER[key]
-    row = optimize_seed(flyer, seed, budget, verify, fine, warm=warm)
-    if warm is not None:
+    row = optimize_seed(flyer, seed, budget, verify, fine, warm=warm, hold_until_s=hold)
+    if warm is not None and not row.get("warm_ignored"):
         row["warm_started"] = True
     row["dispersion"] = _dispersion_of(flyer, seed)
     return row
@@ -197,8 +227,9 @@ def _dispersion_of(flyer: BatchFlyer, seed: int) -> dict:
 def run_ceiling(scenario: str, dispersions: str, seeds: list[int], out: Path, *, model: str = "lumped",
                 budget: int = 240, workers: int = 1, executor: str = "process", address: str | None = None,
                 verify_step_fraction: float | None = 0.03125, progress: bool = True,
-                warm_start: str | Path | None = None) -> dict:
+                warm_start: str | Path | None = None, hold_until_s: float = 0.0) -> dict:
     """Optimise every seed not yet in ``out/seeds`` and write the summary (module docstring).
+    ``hold_until_s``: the held ceiling (:func:`optimize_seed`), recorded in the run's settings.
 
     ``warm_start``: a per-seed result file of an earlier run (``--export`` output); each seed's
     recorded schedule is flown first (:func:`optimize_seed`'s ``warm``). The file's hash is part of
@@ -209,6 +240,9 @@ def run_ceiling(scenario: str, dispersions: str, seeds: list[int], out: Path, *,
     config = {"scenario": scenario, "dispersions": dispersions, "model": model, "budget": budget,
               "verify_step_fraction": verify_step_fraction, "knot_times_s": KNOT_TIMES.tolist(), "popsize": POPSIZE,
               "fingerprint": benchmark_fingerprint(scenario, dispersions, model)}
+    held_knots(hold_until_s)  # a bad hold: ValueError before anything is written
+    if hold_until_s:  # only then: a free run's settings stay what earlier runs wrote (resume)
+        config["hold_until_s"] = float(hold_until_s)
     warm: dict[int, np.ndarray] = {}
     if warm_start is not None:
         import hashlib
@@ -230,7 +264,8 @@ def run_ceiling(scenario: str, dispersions: str, seeds: list[int], out: Path, *,
     if warm:
         vmax = BatchFlyer(scenario, dispersions, model).cfg.command_range[1]
         warm = {k: v / vmax for k, v in warm.items()}  # m/s -> fraction of this benchmark's top speed
-    tasks = [(scenario, dispersions, model, int(s), budget, verify_step_fraction, warm.get(int(s))) for s in todo]
+    tasks = [(scenario, dispersions, model, int(s), budget, verify_step_fraction, warm.get(int(s)), float(hold_until_s))
+             for s in todo]
     t0 = time.perf_counter()
     bar = None
     if progress:
@@ -509,6 +544,9 @@ def main(argv=None) -> int:
                          "benchmark as it is now and, if no seed's verdict changes, re-stamp FILE with the current "
                          "fingerprint and the re-flown numbers (exit 1 and FILE unchanged otherwise)")
     ap.add_argument("--note", default="", help="with --revalidate: what changed in the benchmark (recorded)")
+    ap.add_argument("--hold-until-s", type=float, default=0.0,
+                    help="the held ceiling: every schedule holds the reel until this knot time (s; 0: the ceiling "
+                         "itself); e.g. 150, when the pass first shows the density (docs/benchmark/held_ceiling)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     if args.revalidate is not None:
@@ -541,6 +579,10 @@ def main(argv=None) -> int:
         ap.error(f"--workers {args.workers}: must be >= 1")
     if not (0.0 <= args.verify_step_fraction < 1.0):
         ap.error(f"--verify-step-fraction {args.verify_step_fraction}: must be in [0, 1)")
+    try:
+        held_knots(args.hold_until_s)
+    except ValueError as exc:
+        ap.error(f"--hold-until-s {args.hold_until_s:g}: {str(exc).split(': ', 1)[1]}")
     if args.warm_start is not None:
         try:
             rows = json.loads(Path(args.warm_start).read_text())["rows"]
@@ -557,7 +599,7 @@ def main(argv=None) -> int:
     s = run_ceiling(args.scenario, args.dispersions, eval_seeds(args.seeds), out, model=args.model, budget=args.budget,
                     workers=args.workers, executor=args.executor, address=args.address,
                     verify_step_fraction=args.verify_step_fraction or None, progress=not args.no_progress,
-                    warm_start=args.warm_start)
+                    warm_start=args.warm_start, hold_until_s=args.hold_until_s)
     lo, hi = s["ceiling_ci95"]
     print(f"{args.scenario}, {args.dispersions}, {s['seeds']} seeds: ceiling {s['ceiling']:.3f} [{lo:.3f}, {hi:.3f}] "
           f"({s['feasible']} feasible); infeasible: " + ", ".join(f"{k} {v}" for k, v in s["reasons"].items() if v)

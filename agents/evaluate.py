@@ -46,6 +46,14 @@ wall time over its lanes). Columns:
   limits; a **ceiling** row gives the ceiling's own rate (its failures: why the other seeds cannot be
   flown). A policy within limits on a seed the ceiling's search called infeasible is counted as
   ``beyond_ceiling`` (the search missed a schedule there).
+- *share of held ceiling*: the same against the **held ceiling** (``agents.ceiling --hold-until-s
+  150``, the committed ``...-held150.json`` or ``--held-ceiling FILE``): per seed, the best schedule
+  with the draw known among those that hold the reel until 150 s, when the pass first shows the
+  density (the energy it has taken differs by ~10 % per 10 % of density there, and by 1e-4 J/kg at
+  50 s). The ceiling's own optima on the corridor's edges act from t = 0, before any measurement can
+  tell a thin atmosphere from a thick one, so no policy that reads its measurements can be expected
+  to reach them; the held ceiling is the bound for a policy that waits for the atmosphere to show
+  (its row's *share of ceiling*: how much of the ceiling waiting keeps).
 
 ``--json`` prints the summary (and per-episode rows) as JSON instead; ``--out DIR`` writes
 ``results.json``, ``table.md`` and the plots ``distributions.png`` and ``trajectories.png``.
@@ -83,6 +91,19 @@ MAX_LANES = 256  # lanes of one vector environment; more seeds fly as several ba
 def ceiling_file(scenario: str, dispersions: str, model: str) -> Path:
     """Where the committed per-seed ceiling of a benchmark tier lives (it may not exist)."""
     return CEILING_DIR / f"{Path(str(scenario)).stem}-{dispersions}-{model}.json"
+
+
+def held_ceiling_file(scenario: str, dispersions: str, model: str) -> Path:
+    """Where the committed held ceiling of a tier lives (``agents.ceiling --hold-until-s 150``; it may
+    not exist): per seed, the best schedule with the draw known that holds the reel until 150 s."""
+    return CEILING_DIR / f"{Path(str(scenario)).stem}-{dispersions}-{model}-held150.json"
+
+
+def ceiling_hold_s(path: str | Path) -> float:
+    """The reel hold of a per-seed ceiling file (``summary.hold_until_s``; 0 for the ceiling itself)."""
+    import json
+
+    return float(json.loads(Path(path).read_text()).get("summary", {}).get("hold_until_s", 0.0) or 0.0)
 
 
 def load_ceiling(path: str | Path) -> dict[int, dict]:
@@ -265,25 +286,42 @@ def paired(base: list[dict], other: list[dict]) -> dict:
 def table(summaries: dict[str, dict], target_km: float | None) -> str:
     apo = "apoapsis err (km) med / p95" if target_km is not None else "apoapsis (km) med / p95"
     first = next((k for k, v in summaries.items() if not v.get("ceiling")), None)
-    share = any("ceiling_share" in v for v in summaries.values())
+    share = any("ceiling_share" in v for v in summaries.values() if not v.get("ceiling"))
+    held = any("held_ceiling_share" in v for v in summaries.values())
     head = ["policy", "N", "within limits [95% CI]", *(["share of ceiling"] if share else []),
+            *(["share of held ceiling"] if held else []),
             f"paired vs {first}: +/- (McNemar p)", "captured", apo, "T/strength p95", "temp p95 (K)", "failures"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+
+    def shares(s: dict) -> list[str]:
+        out = []
+        for on, key in ((share, "ceiling_share"), (held, "held_ceiling_share")):
+            cs = s.get(key)
+            if on:
+                out.append("-" if cs is None else f"{cs['share']:.3f}" + (
+                    f" (+{cs['beyond_ceiling']} beyond)" if cs["beyond_ceiling"] else ""))
+        return out
+
     for name, s in summaries.items():
         lo, hi = s["within_limits_ci95"]
         fails = ", ".join(f"{k} {v}" for k, v in s["failures"].items()) or "none"
         if s.get("ceiling"):
+            is_held = bool(s.get("hold_until_s"))
+            scol = []
+            if share:
+                scol.append("1.000" if not is_held else "-" if "ceiling_share" not in s
+                            else f"{s['ceiling_share']['share']:.3f}")
+            if held:
+                scol.append("1.000" if is_held else "-")
             cells = [name, str(s["episodes"]), f"{s['within_limits_rate']:.3f} [{lo:.3f}, {hi:.3f}]",
-                     *(["1.000"] if share else []), "-", "-", "-", "-", "-", f"infeasible: {fails}"]
+                     *scol, "-", "-", "-", "-", "-", f"infeasible: {fails}"]
             lines.append("| " + " | ".join(cells) + " |")
             continue
         a = ("-" if s["apoapsis_median_km"] is None else f"{s['apoapsis_median_km']:.3g} / {s['apoapsis_p95_km']:.3g}")
         temp = "-" if s["peak_temperature_p95_K"] is None else f"{s['peak_temperature_p95_K']:.0f}"
         pv = s.get("paired")
         pcol = "-" if not pv else f"+{pv['wins']} / -{pv['losses']} ({pv['mcnemar_p']:.2g})"
-        cs = s.get("ceiling_share")
-        scol = [] if not share else ["-" if cs is None else f"{cs['share']:.3f}" + (
-            f" (+{cs['beyond_ceiling']} beyond)" if cs["beyond_ceiling"] else "")]
+        scol = shares(s)
         cells = [name, str(s["episodes"]), f"{s['within_limits_rate']:.3f} [{lo:.3f}, {hi:.3f}]", *scol, pcol,
                  f"{s['capture_rate']:.3f}", a, f"{s['peak_tension_over_strength_p95']:.3f}", temp, fails]
         lines.append("| " + " | ".join(cells) + " |")
@@ -292,9 +330,13 @@ def table(summaries: dict[str, dict], target_km: float | None) -> str:
 
 def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersions: str = "nominal",
              episodes: int = 100, model: str = "lumped", ctrl_dt: float | None = None, workers: int | None = None,
-             record: bool = False, ceiling: str | Path | None = "auto", per_episode: bool = False) -> dict:
+             record: bool = False, ceiling: str | Path | None = "auto", per_episode: bool = False,
+             held_ceiling: str | Path | None = "auto") -> dict:
     """Run every policy on the same seeds; returns {"summaries", "rows", "seeds", ...}. ``ceiling``:
     a per-seed ceiling file, "auto" (the committed file of this tier, if there is one) or None.
+    ``held_ceiling``: the same for the held ceiling (:func:`held_ceiling_file`; the best with the draw
+    known when the reel holds until the pass shows the density): a second ceiling row and, per
+    policy, ``held_ceiling_share`` (the table's *share of held ceiling*).
     ``per_episode``: fly every policy one episode at a time in the process pool, the batchable ones
     too (module docstring; the rows are the same either way, but for ``wall_s``)."""
     from tether_env.envs.core import build_config
@@ -358,20 +400,47 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
         ceiling = ceiling_file(scenario, dispersions, model)
         ceiling = ceiling if ceiling.exists() else None
     ceiling_path = None
-    if ceiling is not None:
-        check_ceiling(ceiling, scenario, dispersions, model)
-        table_ = load_ceiling(ceiling)
+    if held_ceiling == "auto":
+        held_ceiling = held_ceiling_file(scenario, dispersions, model)
+        held_ceiling = held_ceiling if held_ceiling.exists() else None
+    ceiling_rows: dict[str, dict] = {}
+    ceiling_path = held_path = None
+    free_table = None
+    for kind, path in (("ceiling", ceiling), ("held", held_ceiling)):
+        if path is None:
+            continue
+        check_ceiling(path, scenario, dispersions, model)
+        hold = ceiling_hold_s(path)
+        if kind == "ceiling" and hold:
+            raise ValueError(f"ceiling {path}: a held ceiling (the reel held until {hold:g} s), not the ceiling; "
+                             "pass it as the held ceiling (--held-ceiling)")
+        if kind == "held" and not hold:
+            raise ValueError(f"held ceiling {path}: holds the reel for 0 s (the ceiling itself); a held ceiling "
+                             "is an agents.ceiling --hold-until-s run")
+        table_ = load_ceiling(path)
         missing = [s for s in seeds if s not in table_]
         if missing:
-            raise ValueError(f"ceiling {ceiling}: no result for {len(missing)} of the {len(seeds)} seeds "
-                             f"(first {missing[0]}); run agents.ceiling on them")
+            raise ValueError(f"{'held ceiling' if hold else 'ceiling'} {path}: no result for {len(missing)} of the "
+                             f"{len(seeds)} seeds (first {missing[0]}); run agents.ceiling on them")
+        key = "ceiling_share" if kind == "ceiling" else "held_ceiling_share"
         for p in policies:
-            summaries[p]["ceiling_share"] = ceiling_share(rows[p], table_)
-        summaries = {"ceiling": ceiling_summary(table_, seeds), **summaries}
-        ceiling_path = str(ceiling)
+            summaries[p][key] = ceiling_share(rows[p], table_)
+        row = ceiling_summary(table_, seeds)
+        if kind == "ceiling":
+            free_table, ceiling_path = table_, str(path)
+            ceiling_rows["ceiling"] = row
+        else:
+            held_path = str(path)
+            row["hold_until_s"] = hold
+            if free_table is not None:  # how much of the ceiling holding the reel keeps
+                row["ceiling_share"] = ceiling_share([{"seed": s, "within_limits": table_[s]["feasible"]}
+                                                      for s in seeds], free_table)
+            ceiling_rows[f"ceiling, reel held to {hold:g} s"] = row
+    summaries = {**ceiling_rows, **summaries}
     return {"scenario": scenario, "dispersions": dispersions, "model": model, "ctrl_dt_s": ctrl_dt,
             "seeds": [seeds[0], seeds[-1]], "episodes": len(seeds), "workers": workers, "wall_s": wall,
-            "target_apoapsis_km": target_km, "ceiling_file": ceiling_path, "summaries": summaries, "rows": rows,
+            "target_apoapsis_km": target_km, "ceiling_file": ceiling_path, "held_ceiling_file": held_path,
+            "summaries": summaries, "rows": rows,
             "trajectories": trajectories}
 
 
@@ -441,6 +510,9 @@ def main(argv=None) -> int:
     ap.add_argument("--ceiling", default="auto",
                     help="per-seed ceiling file (default: configs/ceiling/<scenario>-<dispersions>-<model>.json "
                          "if it exists; 'none': no ceiling row)")
+    ap.add_argument("--held-ceiling", default="auto",
+                    help="per-seed held ceiling file (agents.ceiling --hold-until-s; default: configs/ceiling/"
+                         "<scenario>-<dispersions>-<model>-held150.json if it exists; 'none': no such row)")
     ap.add_argument("--json", action="store_true", help="print JSON instead of the table")
     ap.add_argument("--out", default=None, help="directory for results.json, table.md and plots")
     args = ap.parse_args(argv)
@@ -457,7 +529,8 @@ def main(argv=None) -> int:
     try:
         res = evaluate(args.policy, args.scenario, args.dispersions, args.episodes, args.model, args.ctrl_dt,
                        args.workers, record=args.out is not None,
-                       ceiling=None if args.ceiling == "none" else args.ceiling, per_episode=args.per_episode)
+                       ceiling=None if args.ceiling == "none" else args.ceiling, per_episode=args.per_episode,
+                       held_ceiling=None if args.held_ceiling == "none" else args.held_ceiling)
     except ValueError as exc:  # an invalid scenario or environment argument
         print(f"{ap.prog}: error: {exc}", file=sys.stderr)
         return 2

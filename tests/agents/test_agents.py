@@ -498,3 +498,33 @@ def test_npc_on_the_drag_scheduled_plan_biases_the_member_the_table_picks(tmp_pa
     bad.write_text("base_selection: nowhere.yaml\n")
     with pytest.raises(ValueError, match="base_selection 'nowhere.yaml'"):
         make_policy(f"npc:{bad}")
+
+
+def test_the_held_ceiling_adds_its_row_and_column_and_is_not_taken_for_the_ceiling(tmp_path):
+    """A held ceiling (``agents.ceiling --hold-until-s``) gives a second ceiling row, the share of
+    the ceiling it keeps, and a *share of held ceiling* per policy; a held file passed as the
+    ceiling, or a free one as the held ceiling, is refused."""
+    import json as _json
+
+    from agents.evaluate import eval_seeds, table
+
+    seeds = eval_seeds(2)
+    free, held = tmp_path / "free.json", tmp_path / "held.json"
+    free.write_text(_json.dumps({"rows": [{"seed": s, "feasible": True, "reason": None} for s in seeds]}))
+    held.write_text(_json.dumps({"summary": {"hold_until_s": 150.0}, "rows": [
+        {"seed": seeds[0], "feasible": True, "reason": None},
+        {"seed": seeds[1], "feasible": False, "reason": "escapes_however_flown"}]}))
+    res = evaluate(["passive"], episodes=2, workers=1, ceiling=free, held_ceiling=held)
+    s = res["summaries"]
+    assert list(s) == ["ceiling", "ceiling, reel held to 150 s", "passive"]
+    assert s["ceiling, reel held to 150 s"]["within_limits"] == 1
+    assert s["ceiling, reel held to 150 s"]["ceiling_share"]["share"] == 0.5
+    assert s["passive"]["held_ceiling_share"]["ceiling_feasible"] == 1
+    text = table(s, res["target_apoapsis_km"])
+    assert "share of ceiling | share of held ceiling |" in text
+    assert "| ceiling | 2 | 1.000 [0.342, 1.000] | 1.000 | - |" in text
+    assert "| ceiling, reel held to 150 s | 2 | 0.500 [0.095, 0.905] | 0.500 | 1.000 |" in text
+    with pytest.raises(ValueError, match="a held ceiling .* not the ceiling"):
+        evaluate(["passive"], episodes=2, workers=1, ceiling=held, held_ceiling=None)
+    with pytest.raises(ValueError, match="holds the reel for 0 s"):
+        evaluate(["passive"], episodes=2, workers=1, ceiling=None, held_ceiling=free)

@@ -263,3 +263,54 @@ def test_revalidate_restamps_only_when_no_verdict_changes(tmp_path):
     refused(lambda d: d["rows"][0]["dispersion"].update({"atmosphere.density_scale": 1.0}), "other dispersions")
     refused(lambda d: d["summary"]["benchmark"]["scenario"]["mission"].update(tension_limit_fraction=0.8),
             "mission.tension_limit_fraction")
+
+
+def test_the_held_ceiling_never_flies_the_reel_before_its_hold_time():
+    """``--hold-until-s``: every schedule the search tries is zero at the knots up to the hold time
+    (the structured starts zeroed, CMA-ES on the free knots), its row says so, a warm schedule that
+    does not hold is not flown, and a hold that is not a knot time is refused with the allowed ones."""
+    from agents.ceiling import held_knots
+
+    thin = BatchFlyer("control_benchmark_v1", "none", overrides={"atmosphere.density_scale": 0.4})
+    flown = []
+    real = thin.fly
+
+    def spy(X, seeds, lane_overrides=None):
+        flown.append(np.array(X))
+        return real(X, seeds, lane_overrides)
+
+    thin.fly = spy
+    row = optimize_seed(thin, 7, budget=48, verify_step_fraction=None, warm=np.full(10, 0.5), hold_until_s=150.0)
+    X = np.concatenate(flown)
+    assert held_knots(150.0) == 4 and np.all(X[:, :4] == 0.0) and np.any(X[:, 4:] != 0.0)
+    assert len(X) == row["episodes"] > 24 - 10  # the zeroed starts, deduplicated, then CMA-ES generations
+    assert row.get("warm_ignored") and all(v == 0.0 for t, v in row["schedule_knots_m_s"] if t <= 150.0)
+    assert not row["feasible"] and row["reason"] == "escapes_however_flown"
+    assert held_knots(0.0) == 0
+    for bad in (120.0, 450.0, -50.0, float("nan")):
+        with pytest.raises(ValueError, match="hold_until_s: .* a knot time before the last"):
+            held_knots(bad)
+
+
+def test_the_committed_held_ceiling_holds_the_reel_and_still_holds():
+    """configs/ceiling/...-held150.json (``agents.ceiling --hold-until-s 150``): every recorded
+    schedule is zero at the knots up to 150 s, the file is for the benchmark as it is, a few feasible
+    optima re-fly to their recorded peak tension, and no seed is feasible held that the free
+    ceiling calls infeasible (a held schedule is a schedule)."""
+    import json
+
+    from agents.evaluate import ceiling_file, ceiling_hold_s, check_ceiling, held_ceiling_file
+
+    path = held_ceiling_file("control_benchmark_v1", "nominal", "lumped")
+    check_ceiling(path, "control_benchmark_v1", "nominal", "lumped")
+    assert ceiling_hold_s(path) == 150.0
+    rows = json.loads(path.read_text())["rows"]
+    free = {r["seed"]: r["feasible"] for r in json.loads(ceiling_file("control_benchmark_v1", "nominal",
+                                                                      "lumped").read_text())["rows"]}
+    assert len(rows) == 200 and all(free[r["seed"]] for r in rows if r["feasible"])
+    assert all(v == 0.0 for r in rows for t, v in r["schedule_knots_m_s"] if t <= 150.0)
+    picks = [r for r in rows if r["feasible"]][:2]
+    X = np.array([[v / V for _, v in r["schedule_knots_m_s"]] for r in picks])
+    res = BatchFlyer("control_benchmark_v1", "nominal").fly(X, [r["seed"] for r in picks])
+    for r, got in zip(picks, res, strict=True):
+        assert got["feasible"] and got["max_tension_N"] == pytest.approx(r["best"]["max_tension_N"], rel=1e-9)
