@@ -294,11 +294,14 @@ def table(summaries: dict[str, dict], target_km: float | None) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 
     def shares(s: dict) -> list[str]:
+        """The share columns of a row; a ceiling row is 1 of itself (the held one also has its share
+        of the ceiling)."""
+        own = None if not s.get("ceiling") else "held_ceiling_share" if s.get("hold_until_s") else "ceiling_share"
         out = []
         for on, key in ((share, "ceiling_share"), (held, "held_ceiling_share")):
             cs = s.get(key)
             if on:
-                out.append("-" if cs is None else f"{cs['share']:.3f}" + (
+                out.append("1.000" if key == own else "-" if cs is None else f"{cs['share']:.3f}" + (
                     f" (+{cs['beyond_ceiling']} beyond)" if cs["beyond_ceiling"] else ""))
         return out
 
@@ -306,23 +309,15 @@ def table(summaries: dict[str, dict], target_km: float | None) -> str:
         lo, hi = s["within_limits_ci95"]
         fails = ", ".join(f"{k} {v}" for k, v in s["failures"].items()) or "none"
         if s.get("ceiling"):
-            is_held = bool(s.get("hold_until_s"))
-            scol = []
-            if share:
-                scol.append("1.000" if not is_held else "-" if "ceiling_share" not in s
-                            else f"{s['ceiling_share']['share']:.3f}")
-            if held:
-                scol.append("1.000" if is_held else "-")
             cells = [name, str(s["episodes"]), f"{s['within_limits_rate']:.3f} [{lo:.3f}, {hi:.3f}]",
-                     *scol, "-", "-", "-", "-", "-", f"infeasible: {fails}"]
+                     *shares(s), "-", "-", "-", "-", "-", f"infeasible: {fails}"]
             lines.append("| " + " | ".join(cells) + " |")
             continue
         a = ("-" if s["apoapsis_median_km"] is None else f"{s['apoapsis_median_km']:.3g} / {s['apoapsis_p95_km']:.3g}")
         temp = "-" if s["peak_temperature_p95_K"] is None else f"{s['peak_temperature_p95_K']:.0f}"
         pv = s.get("paired")
         pcol = "-" if not pv else f"+{pv['wins']} / -{pv['losses']} ({pv['mcnemar_p']:.2g})"
-        scol = shares(s)
-        cells = [name, str(s["episodes"]), f"{s['within_limits_rate']:.3f} [{lo:.3f}, {hi:.3f}]", *scol, pcol,
+        cells = [name, str(s["episodes"]), f"{s['within_limits_rate']:.3f} [{lo:.3f}, {hi:.3f}]", *shares(s), pcol,
                  f"{s['capture_rate']:.3f}", a, f"{s['peak_tension_over_strength_p95']:.3f}", temp, fails]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -399,7 +394,6 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
     if ceiling == "auto":
         ceiling = ceiling_file(scenario, dispersions, model)
         ceiling = ceiling if ceiling.exists() else None
-    ceiling_path = None
     if held_ceiling == "auto":
         held_ceiling = held_ceiling_file(scenario, dispersions, model)
         held_ceiling = held_ceiling if held_ceiling.exists() else None

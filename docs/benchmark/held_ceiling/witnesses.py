@@ -41,8 +41,7 @@ for seed, feas in zip(bound["seeds"], bound["feasible"], strict=True):
 opt = json.loads((HERE / "lockstep_optima_150.json").read_text())
 for o in opt["optima"]:
     if o["feasible"] and o["seed"] not in rows:
-        m = np.asarray(o["member"], dtype=float)
-        knots = np.interp(KNOT_TIMES, m[:, 0], m[:, 1], left=0.0)
+        knots = member_knots(o["member"], vmax) * vmax
         rows[int(o["seed"])] = {"seed": int(o["seed"]), "source": "lockstep optimum", "schedule_knots_m_s":
                                 [[float(t), float(v)] for t, v in zip(KNOT_TIMES, knots, strict=True)]}
 out = {"note": __doc__.split("\n\n")[0], "rows": [rows[s] for s in sorted(rows)]}
