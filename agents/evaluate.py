@@ -520,6 +520,14 @@ def main(argv=None) -> int:
             prepare_out_dir(args.out, "--out")
     except ValueError as exc:
         ap.error(str(exc))
+    for flag, value in (("--ceiling", args.ceiling), ("--held-ceiling", args.held_ceiling)):
+        if value not in ("auto", "none"):  # a named file: readable and per-seed, before any episode
+            try:
+                if any("feasible" not in r for r in load_ceiling(value).values()):
+                    raise KeyError("feasible")
+                ceiling_hold_s(value)
+            except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+                ap.error(f"{flag} {value}: not a per-seed result file of agents.ceiling ({exc!r})")
     try:
         res = evaluate(args.policy, args.scenario, args.dispersions, args.episodes, args.model, args.ctrl_dt,
                        args.workers, record=args.out is not None,

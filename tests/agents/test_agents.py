@@ -528,3 +528,21 @@ def test_the_held_ceiling_adds_its_row_and_column_and_is_not_taken_for_the_ceili
         evaluate(["passive"], episodes=2, workers=1, ceiling=held, held_ceiling=None)
     with pytest.raises(ValueError, match="holds the reel for 0 s"):
         evaluate(["passive"], episodes=2, workers=1, ceiling=None, held_ceiling=free)
+
+
+def test_a_ceiling_file_that_cannot_be_read_is_a_usage_error_before_any_episode(tmp_path, capsys):
+    """--ceiling / --held-ceiling FILE: missing, a folder, not JSON or not per-seed rows: exit 2 with
+    a message naming the flag (it was a traceback after the episodes had flown)."""
+    from agents.evaluate import main
+
+    bad = {"missing": tmp_path / "nope.json", "folder": tmp_path, "text": tmp_path / "t.json",
+           "rows": tmp_path / "r.json", "row": tmp_path / "k.json"}
+    bad["text"].write_text("not json")
+    bad["rows"].write_text('{"rows": 5}')
+    bad["row"].write_text('{"rows": [{"seed": 1}]}')
+    for flag in ("--ceiling", "--held-ceiling"):
+        for path in bad.values():
+            with pytest.raises(SystemExit) as e:
+                main(["--policy", "passive", "--episodes", "1", flag, str(path)])
+            assert e.value.code == 2
+            assert f"{flag} {path}: not a per-seed result file of agents.ceiling" in capsys.readouterr().err
