@@ -86,6 +86,7 @@ from .common import CEILING_DIR, model_choices  # noqa: E402
 
 N_TRAJECTORIES = 3  # example trajectories recorded per policy (the first seeds)
 MAX_LANES = 256  # lanes of one vector environment; more seeds fly as several batches in turn
+MAX_SHARED_LANES = 1024  # lanes (policies x seeds) of one shared vector environment (fly_shared)
 
 
 def ceiling_file(scenario: str, dispersions: str, model: str) -> Path:
@@ -241,6 +242,84 @@ def fly_batched(policy_name: str, policy, seeds: list[int], scenario, dispersion
     return rows
 
 
+def _chunk_worker(task: tuple) -> dict[str, list[dict]]:
+    """:func:`fly_chunk` on a task tuple, in a pool worker or in this process."""
+    names, seeds, scenario, dispersions, model, ctrl_dt, record = task
+    return fly_chunk(names, seeds, scenario, dispersions, model, ctrl_dt, record)
+
+
+def fly_chunk(names: list[str], seeds: list[int], scenario, dispersions: str, model: str, ctrl_dt: float | None,
+              record: int = 0, policies: dict | None = None) -> dict[str, list[dict]]:
+    """The rows of every policy of ``names`` on ``seeds``: the batchable ones together on shared
+    lanes (:func:`fly_shared`), the others one episode at a time (:func:`_worker`'s rows). The first
+    ``record`` seeds' rows carry their ``"trajectory"``. ``policies``: already built ones by name
+    (default: built here, once per process)."""
+    from .registry import make_policy
+
+    built = {}
+    for p in names:
+        built[p] = (policies or {}).get(p)
+        if built[p] is None:
+            key = ("policy", p)
+            if key not in _CACHE:
+                _CACHE[key] = make_policy(p)
+            built[p] = _CACHE[key]
+    shared = [p for p in names if built[p].batchable]
+    rows = fly_shared(shared, seeds, scenario, dispersions, model, ctrl_dt, record, policies=built) if shared else {}
+    for p in names:
+        if p not in shared:
+            rows[p] = _worker((p, seeds[record:], scenario, dispersions, model, ctrl_dt, False))
+            if record:
+                rows[p] = _worker((p, seeds[:record], scenario, dispersions, model, ctrl_dt, True)) + rows[p]
+    return {p: rows[p] for p in names}
+
+
+def fly_shared(names: list[str], seeds: list[int], scenario, dispersions: str, model: str, ctrl_dt: float | None,
+               record: int = 0, policies: dict | None = None) -> dict[str, list[dict]]:
+    """The rows of the batchable policies ``names`` on ``seeds``: all of them flown as the lanes of
+    one vector environment per action mode, each seed's policies sharing one lane for as long as
+    they command the same (:func:`~tether_env.envs.rollout.run_shared`): the rows :func:`_worker`
+    gives, but ``wall_s``, the batch's wall time over its episodes. ``record``: the first
+    ``record`` seeds' rows carry their ``"trajectory"`` (as lists). ``policies``: already built
+    ones by name (default: built here)."""
+    from tether_env.envs.rollout import run_shared
+    from tether_env.envs.vector import TetherAerocaptureVectorEnv
+
+    from .registry import make_policy
+
+    built = {p: (policies or {}).get(p) or make_policy(p) for p in names}
+    seeds = [int(s) for s in seeds]
+    rows: dict[str, list[dict]] = {}
+    for mode in dict.fromkeys(built[p].mode for p in names):  # one vector environment per action mode
+        group = [p for p in names if built[p].mode == mode]
+        venv = TetherAerocaptureVectorEnv(num_envs=len(group) * len(seeds), scenario=scenario, model=model,
+                                          action_mode=mode, ctrl_dt_s=ctrl_dt, dispersions=dispersions)
+        t0 = time.perf_counter()
+        res = run_shared(venv, [built[p] for p in group], seeds, record=record)
+        wall = (time.perf_counter() - t0) / (len(group) * len(seeds))
+        for p, results in zip(group, res, strict=True):
+            rows[p] = []
+            for s, r in zip(seeds, results, strict=True):
+                row = episode_row(p, s, r, venv.cfg.scenario, wall)
+                if "trajectory" in r:
+                    row["trajectory"] = {k: v.tolist() for k, v in r["trajectory"].items()}
+                rows[p].append(row)
+        venv.close()
+    return {p: rows[p] for p in names}
+
+
+def _init_worker() -> None:
+    """A pool worker runs one thread of numba and of BLAS: the workers are the parallelism (one per
+    core). With OpenBLAS's own threads the PPO agents' small matrix products spin-waited on the
+    other worker's core: the v1 main job took 144 s and 268 CPU-s against 87 s and 162 CPU-s
+    (2026-12-23, 2 cores)."""
+    import numba
+    from threadpoolctl import threadpool_limits
+
+    numba.set_num_threads(1)
+    threadpool_limits(limits=1)
+
+
 def summarize(rows: list[dict], target_km: float | None) -> dict:
     n = len(rows)
     k_in = sum(r["within_limits"] for r in rows)
@@ -336,8 +415,6 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
     too (module docstring; the rows are the same either way, but for ``wall_s``)."""
     from tether_env.envs.core import build_config
 
-    from .registry import make_policy
-
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes: {episodes!r} must be an integer >= 1")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
@@ -349,41 +426,49 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
         raise ValueError(f"policies: {', '.join(dup)} named more than once")
     seeds = eval_seeds(episodes)
     workers = workers or os.cpu_count() or 1
-    built = {} if per_episode else {p: make_policy(p) for p in policies}
-    batched = [p for p in policies if p in built and built[p].batchable]
-    n_chunks = max(1, min(len(seeds), 4 * workers))
-    chunks = [seeds[i::n_chunks] for i in range(n_chunks)]  # interleaved: balanced over seeds
-    tasks = [(p, c, scenario, dispersions, model, ctrl_dt, False) for p in policies if p not in batched
-             for c in chunks if c]
-    rec_tasks = [(p, seeds[:N_TRAJECTORIES], scenario, dispersions, model, ctrl_dt, True) for p in policies] \
-        if record else []
-    # the pool, if it is needed at all, runs beside the batches (this process); with nothing else
-    # for it, the few recorded trajectories are flown here instead of starting one
-    pooled = tasks + rec_tasks if tasks else []
-    local = [] if tasks else rec_tasks
+    n_rec = N_TRAJECTORIES if record else 0
     t0 = time.perf_counter()
-    batch_rows: dict[str, list] = {}
-    if workers == 1 or not pooled:
-        results = [_worker(t) for t in pooled]
-        for p in batched:
-            batch_rows[p] = fly_batched(p, built[p], seeds, scenario, dispersions, model, ctrl_dt)
+    if not per_episode:
+        # every policy on each chunk of seeds, the batchable ones sharing lanes while they agree
+        # (fly_chunk): one chunk per worker, more if it would exceed MAX_SHARED_LANES lanes;
+        # interleaved seeds, so that the chunks cost about the same
+        n_chunks = min(len(seeds), max(workers, math.ceil(len(policies) * len(seeds) / MAX_SHARED_LANES)))
+        tasks = [(list(policies), seeds[i::n_chunks], scenario, dispersions, model, ctrl_dt,
+                  sum(1 for s in seeds[i::n_chunks] if s in seeds[:n_rec])) for i in range(n_chunks)]
+        run = _chunk_worker
+    else:  # every policy one episode at a time, the trajectories as separate episodes
+        n_chunks = max(1, min(len(seeds), 4 * workers))
+        chunks = [seeds[i::n_chunks] for i in range(n_chunks)]
+        tasks = [(p, c, scenario, dispersions, model, ctrl_dt, False) for p in policies for c in chunks]
+        tasks += [(p, seeds[:n_rec], scenario, dispersions, model, ctrl_dt, True) for p in policies if n_rec]
+        run = _worker
+    if workers == 1 or len(tasks) == 1:
+        results = [run(t) for t in tasks]
     else:
         import multiprocessing as mp
 
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as ex:
-            futures = [ex.submit(_worker, t) for t in pooled]
-            for p in batched:
-                batch_rows[p] = fly_batched(p, built[p], seeds, scenario, dispersions, model, ctrl_dt)
-            results = [f.result() for f in futures]
-    results += [_worker(t) for t in local]
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_init_worker) as ex:
+            results = list(ex.map(run, tasks))
     wall = time.perf_counter() - t0
-    rows: dict[str, list] = {p: list(batch_rows.get(p, [])) for p in policies}
+    rows: dict[str, list] = {p: [] for p in policies}
     trajectories: dict[str, list] = {p: [] for p in policies}
-    for task, res in zip(pooled + local, results, strict=True):
+    if not per_episode:
+        for res in results:
+            for p, rs in res.items():
+                for r in rs:
+                    if "trajectory" in r:
+                        trajectories[p].append(dict(r))
+                        del r["trajectory"]
+                    rows[p].append(r)
+        results, tasks = [], []
+    for task, res in zip(tasks, results, strict=True):
         if task[-1]:
             trajectories[task[0]] = res
         else:
             rows[task[0]].extend(res)
+    for p in policies:
+        trajectories[p].sort(key=lambda r: r["seed"])
     for p in policies:
         rows[p].sort(key=lambda r: r["seed"])
     target = build_config(scenario=scenario, model=model).target_apoapsis_m

@@ -82,9 +82,11 @@ class NPC(Policy):
 
     mode = "rate"
     name = "npc"
-    #: flown per episode by agents.evaluate (in its process pool): the predictor, ~4x the physics
-    #: of the episode itself, is the cost, and the default per-lane copies would run it serially
-    batchable = False
+    #: flown as lanes by agents.evaluate (the default per-lane copies: Policy.reset_batch), beside
+    #: the other policies on the same seeds, sharing their lanes while it commands what they do
+    #: (before its first decision); its predictor, about half the physics of an episode, runs in
+    #: each lane's copy, and the evaluation's worker processes share the seeds out over the cores
+    batchable = True
 
     def __init__(self, decision_dt_s: float = 20.0, e_target: float = 0.97, tension_margin: float = 0.85,
                  n_grid: int = 5, n_refine: int = 2, pred_dt_s: float = 0.4, exit_altitude_km: float = 140.0,

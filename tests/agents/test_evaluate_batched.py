@@ -1,5 +1,6 @@
-"""The batched evaluation (policies flown as lanes of the vector environment) gives the rows of the
-per-episode path exactly: the same seeds, draws (the ``gram`` profile of an evaluation seed
+"""The batched evaluation (policies flown as lanes of the vector environment, sharing a lane while
+they command the same: tether_env.envs.rollout.run_shared) gives the rows of the per-episode path
+exactly: the same seeds, draws (the ``gram`` profile of an evaluation seed
 included), commands and physics, so the same outcome, eccentricity, peak tension, costs and return
 to the last bit. Only ``wall_s`` (how long it took) differs."""
 
@@ -17,7 +18,7 @@ from tether_env.policies import Policy, Schedule
 SCENARIO = "control_benchmark_v1"
 POLICIES = ["passive", "schedule:configs/policies/open_loop_v1.yaml", "scheduled:configs/policies/scheduled_v1.yaml",
             "tension-setpoint",
-            "ppo:agents/pretrained/ppo_rate_lumped", "select:agents/pretrained/select_v1"]
+            "ppo:agents/pretrained/ppo_rate_lumped", "select:agents/pretrained/select_v1", "npc:configs/policies/npc_v1.yaml"]
 
 
 def _strip(rows):
@@ -40,15 +41,18 @@ def test_batched_rows_equal_the_per_episode_rows(dispersions):
         assert s1 == s2
 
 
-def test_npc_flies_in_the_pool_beside_the_batches():
-    """npc is not batchable: its episodes go to the process pool while passive flies as lanes here;
-    the trajectories of both are recorded per episode."""
-    res = evaluate(["passive", "npc"], scenario=SCENARIO, episodes=2, workers=2, record=True, ceiling=None)
-    ref = evaluate(["passive"], scenario=SCENARIO, episodes=2, workers=1, per_episode=True, ceiling=None)
-    assert not make_policy("npc").batchable
-    assert _strip(res["rows"]["passive"]) == _strip(ref["rows"]["passive"])
-    assert [r["seed"] for r in res["rows"]["npc"]] == eval_seeds(2)
-    assert [len(res["trajectories"][p]) for p in ("passive", "npc")] == [2, 2]
+def test_shared_chunks_fly_in_the_pool_with_their_trajectories():
+    """With workers, the policies fly as chunks of seeds in the pool (all policies of a chunk sharing
+    lanes, npc among them); the rows and the recorded trajectories are the per-episode ones."""
+    names = ["passive", "npc"]
+    res = evaluate(names, scenario=SCENARIO, episodes=3, workers=2, record=True, ceiling=None)
+    ref = evaluate(names, scenario=SCENARIO, episodes=3, workers=1, record=True, per_episode=True, ceiling=None)
+    assert make_policy("npc").batchable
+    for p in names:
+        assert _strip(res["rows"][p]) == _strip(ref["rows"][p]), p
+        assert _strip(res["trajectories"][p]) == _strip(ref["trajectories"][p]), p
+        assert [r["seed"] for r in res["trajectories"][p]] == eval_seeds(3)
+        assert all("trajectory" not in r for r in res["rows"][p])
 
 
 def test_lanes_draw_what_the_single_environment_draws_for_evaluation_seeds():

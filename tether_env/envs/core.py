@@ -428,6 +428,43 @@ class Batch:
             else:
                 self._lane_list[i] = self._args[i]
 
+    #: the per-lane arrays of a Batch (row i: lane i), all that :meth:`copy_lane` copies besides
+    #: the model and the per-lane lists
+    LANE_ARRAYS = ("Y", "M", "k", "passed", "t_exit", "done", "outcome", "phi", "obs", "command", "cmds", "r_start",
+                   "eps0", "eps_goal", "eps_scale", "t_ref", "zscores", "_lane_prm", "_lane_obs_scale", "_custom",
+                   "cmd_lo", "cmd_hi")
+
+    def copy_lane(self, src: int, dst: int) -> None:
+        """Make lane ``dst`` a copy of lane ``src``'s episode as it stands: the state, the
+        book-keeping, the limits, and a deep copy of the model (its own scratch and counters, the
+        same parameters and scenario object), so that stepping ``dst`` with some actions gives bit
+        for bit what stepping ``src`` with them would. Branches one episode into several
+        continuations (:func:`tether_env.envs.rollout.run_shared`)."""
+        import copy
+
+        for i, name in ((src, "src"), (dst, "dst")):
+            if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not 0 <= i < self.n:
+                raise ValueError(f"copy_lane: {name} {i!r} is not a lane index in 0..{self.n - 1}")
+        model = self.models[src]
+        if model is None:
+            raise ValueError(f"copy_lane: lane {src} has no episode (reset it first)")
+        if src == dst:
+            return
+        clone = copy.deepcopy(model, {id(model.scenario): model.scenario})
+        for name in self.LANE_ARRAYS:
+            arr = getattr(self, name)
+            arr[dst] = arr[src]
+        self.limits[dst] = self.limits[src]
+        self.dispersion[dst] = dict(self.dispersion[src])
+        self.models[dst] = clone
+        self._y0[dst] = self._y0[src]
+        kern = self._kernels[src]
+        self._kernels[dst] = kern
+        self._args[dst] = clone.lane_args() if kern is not None else None
+        # the batched kernel's typed list is rebuilt at the next step (~16 ms for 1000 lanes; a
+        # typed-list item assignment compiles for ~0.9 s in every new process)
+        self._lane_list = None
+
     def _set_limits(self, i: int, model) -> None:
         """Derive lane ``i``'s limits, action scaling and observation scales from its model's scenario."""
         cfg = self.cfg

@@ -118,3 +118,128 @@ def run_episodes(venv, policy: Policy, seeds, options: dict | None = None) -> li
             out[i] = r
             active[i] = False
     return out  # type: ignore[return-value]
+
+
+def run_shared(venv, policies: list[Policy], seeds, options: dict | None = None, record: int = 0
+               ) -> list[list[dict]]:
+    """Fly every policy of ``policies`` on every seed of ``seeds`` as lanes of ``venv`` (a
+    :class:`~tether_env.envs.vector.TetherAerocaptureVectorEnv` with ``num_envs == len(policies) *
+    len(seeds)``), sharing the physics while policies agree, and return per policy what
+    :func:`run_episodes` returns for it, bit for bit the same numbers.
+
+    Why it can share: the environment is deterministic, so two policies that have sent the same
+    actions on the same seed are in the same state, and each sees exactly the measurements it would
+    alone. Every (policy, seed) is a *rider* on a lane. At the start all the riders of a seed ride
+    the first policy's lane; each control step every policy commands its riders from their lane's
+    measurements, the lane applies its *owner's* action (the policy whose own lane it is), and a
+    rider whose float32 action differs from the owner's is moved to a copy of the lane
+    (:meth:`~tether_env.envs.core.Batch.copy_lane`) on its own lane (``p * len(seeds) + s``), which it
+    then owns with the riders that agree with it. A lane that ends ends all its riders' episodes.
+    Policies that hold the reel through the approach (the paper's passive case, and schedules and
+    guidance that wait for the atmosphere) fly that stretch once per seed instead of once each.
+
+    ``record``: the first ``record`` seeds also return each policy's time series, as
+    :func:`run_episode` with ``record=True`` gives it (``"trajectory"`` in the result).
+    """
+    from tether_env.envs.aerocapture import check_action
+    from tether_env.envs.core import command_to_action_value, measurements
+    from tether_env.envs.kernels import M_TEMPERATURE_MAX, M_TENSION_PEAK
+
+    cfg = venv.cfg
+    policies = list(policies)
+    if not policies:
+        raise ValueError("policies: at least one policy is needed")
+    for pol in policies:
+        if cfg.action_mode != pol.mode:
+            raise ValueError(f"policy {pol.name} commands mode {pol.mode!r}; the environment is in "
+                             f"action_mode={cfg.action_mode!r}")
+    if len({id(p) for p in policies}) != len(policies):
+        raise ValueError("policies: the same policy object twice (each needs its own lanes)")
+    seeds = [None if s is None else int(s) for s in seeds]
+    n_pol, n_seed = len(policies), len(seeds)
+    n = venv.num_envs
+    if n != n_pol * n_seed:
+        raise ValueError(f"run_shared: a vector environment of {n_pol} x {n_seed} = {n_pol * n_seed} lanes is "
+                         f"needed (policies x seeds), got {n}")
+    if isinstance(record, bool) or not isinstance(record, (int, np.integer)) or record < 0:
+        raise ValueError(f"record: {record!r} is not a number of seeds (an integer >= 0)")
+    first = np.zeros(n, dtype=bool)
+    first[:n_seed] = True
+    venv.reset(seed=seeds + [None] * (n - n_seed), options={**(options or {}), "reset_mask": first})
+    b = venv.batch
+    for p in range(1, n_pol):  # every lane holds an episode of its seed (the batched kernel's lanes)
+        for s in range(n_seed):
+            b.copy_lane(s, p * n_seed + s)
+    for pol in policies:
+        pol.reset_batch(cfg.scenario, n_seed)
+    host = np.tile(np.arange(n_seed), (n_pol, 1))  # the lane rider (p, s) is on
+    live = np.ones((n_pol, n_seed), dtype=bool)
+    ret, cost, t_max, temp_max = (np.zeros((n_pol, n_seed)) for _ in range(4))
+    out: list[list[dict | None]] = [[None] * n_seed for _ in range(n_pol)]
+    keys = ("t_s", "cm_altitude_m", "probe_altitude_m", "eccentricity", "deployed_length_m", "reel_speed_m_s",
+            "tension_reel_N", "command")
+    n_rec = min(int(record), n_seed)
+    traj = [[{k: [] for k in keys} for _ in range(n_rec)] for _ in range(n_pol)]
+    acts = np.zeros((n_pol, n_seed), dtype=np.float32)
+    actions = np.zeros(n)
+    active = np.zeros(n, dtype=bool)
+    pos = np.zeros(n, dtype=np.int64)
+    while live.any():
+        lanes = np.unique(host[live])
+        meas = {int(lane): measurements(b, int(lane)) for lane in lanes}
+        for p, pol in enumerate(policies):
+            idx = np.flatnonzero(live[p])
+            if not idx.size:
+                continue
+            on = host[p, idx]
+            cmd = np.asarray(pol.command_batch([dict(meas[int(lane)]) for lane in on], idx), dtype=float)
+            if cmd.shape != (len(idx),):
+                raise ValueError(f"policy {pol.name}: command_batch returned shape {cmd.shape} for {len(idx)} lanes")
+            # as run_episodes: the command as the env's float32 action, in each episode's own range
+            acts[p, idx] = command_to_action_value(cmd, b.cmd_lo[on], b.cmd_hi[on]).astype(np.float32)
+            for s in idx[idx < n_rec]:
+                rec, m = traj[p][s], meas[int(host[p, s])]
+                for k in keys:
+                    rec[k].append(cmd[np.searchsorted(idx, s)] if k == "command" else m[k])
+        # riders that leave their lane: those whose action is not their lane owner's
+        owner = host // n_seed
+        cols = np.arange(n_seed)
+        leaving = live & (acts != acts[owner, cols[None, :]])
+        for s in np.flatnonzero(leaving.any(axis=0)):
+            groups: dict[tuple, int] = {}
+            for p in np.flatnonzero(leaving[:, s]):
+                key = (int(host[p, s]), acts[p, s].item())
+                if key not in groups:  # the first of the group owns the new lane: its own
+                    groups[key] = int(p) * n_seed + int(s)
+                    b.copy_lane(key[0], groups[key])
+                host[p, s] = groups[key]
+        lanes = np.unique(host[live])
+        active[:] = False
+        active[lanes] = True
+        actions[:] = 0.0
+        actions[lanes] = acts[lanes // n_seed, lanes % n_seed]
+        res = b.step(check_action(actions, n), active)
+        pos[lanes] = np.arange(len(lanes))  # b.step reports the active lanes in increasing order
+        j = pos[host[live]]
+        ret[live] += res["reward"][j]
+        cost[live] += res["cost"][j]
+        peak = res["M"][j, M_TENSION_PEAK]
+        t_max[live] = np.where(peak > t_max[live], peak, t_max[live])  # max() of run_episode: NaN skipped
+        temp = res["M"][j, M_TEMPERATURE_MAX]  # NaN without the thermal model: skipped too
+        temp_max[live] = np.where(temp > temp_max[live], temp, temp_max[live])
+        ended = res["terminated"] | res["truncated"]
+        for p, s in zip(*np.nonzero(live), strict=True):
+            jj = int(pos[host[p, s]])
+            if not ended[jj]:
+                continue
+            info = b.lane_info(res, jj)
+            total = float(cost[p, s])
+            r = {**info, "return": float(ret[p, s]), "total_cost": total, "max_tension_N": float(t_max[p, s]),
+                 "max_temperature_K": float(temp_max[p, s]) if info["temperature_max_K"] is not None else None,
+                 "within_working_limits": bool(info["success"] and total == 0.0)}
+            r["within_limits"] = r["within_working_limits"]
+            if s < n_rec:
+                r["trajectory"] = {k: np.asarray(v, dtype=float) for k, v in traj[p][s].items()}
+            out[p][s] = r
+            live[p, s] = False
+    return out  # type: ignore[return-value]

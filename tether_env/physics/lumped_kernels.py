@@ -339,6 +339,21 @@ def _rhs_stage(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, multirate, hel
 
 
 @njit(inline="always")
+def _finite_sum(y, n):
+    """A sum of ``y[:n]`` that is finite exactly when every entry is (NaN and infinities propagate
+    through any order of additions; the states' entries are far below overflow), in two
+    independent chains."""
+    a = 0.0
+    b = 0.0
+    for i in range(0, n - 1, 2):
+        a += y[i]
+        b += y[i + 1]
+    if n % 2:
+        a += y[n - 1]
+    return a + b
+
+
+@njit(inline="always")
 def _correct_temperatures(u, it, nseg, h_macro, g1, held):
     """The multirate macro step's trapezoid correction of ``u``'s temperatures, in place:
     ``T += H (g_1 - g_0) / 2`` with ``g_0 = held`` and ``g_1`` the temperatures' rates in ``g1``
@@ -581,13 +596,11 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
             acc[i] += 2.0 * k[i]
             yt[i] = y0[i] + dt * k[i]
         _rhs_stage(yt, p, atm, tp, dp, cmd, k, tension, fluxes, ws, multirate, held)
-        total = 0.0
         for i in range(ns):
-            v = y0[i] + h6 * (acc[i] + k[i])
-            y[i] = v
-            total += v
-        # a NaN or an infinity anywhere makes the sum non-finite
-        if not math.isfinite(total):
+            y[i] = y0[i] + h6 * (acc[i] + k[i])
+        # a NaN or an infinity anywhere makes the sum non-finite (two interleaved partial sums: one
+        # chain of dependent additions, ~4 cycles each, took ~5 % of the step)
+        if not math.isfinite(_finite_sum(y, ns)):
             for i in range(ns):
                 y[i] = y0[i]
             work.peak[0] = peak
