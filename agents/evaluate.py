@@ -7,20 +7,25 @@
 Episode k flies seed ``EVAL_SEED_BASE + k`` (:data:`tether_env.envs.EVAL_SEEDS` first, continued past
 its 100 entries), the same for every policy, so the comparison is paired.
 
-How the episodes run: a policy whose per-step cost is small next to the physics
-(:attr:`tether_env.policies.Policy.batchable`: passive, schedules, tension-setpoint, deterministic
-PPO agents) flies all its seeds at once as the lanes of the native vector environment
-(:func:`tether_env.envs.rollout.run_episodes`: one batched kernel call per control step for all
-lanes, :meth:`~tether_env.policies.Policy.command_batch` for their commands, a PPO agent one network
-call for the lanes due for an action; finished lanes are not stepped again). Lane i gives bit for
-bit what the single environment reset with the same seed gives (the ``gram`` set's Mars-GRAM
-profile included), so the rows are those of the per-episode path. The other policies (``npc``:
-its predictor is the cost, not the environment) fly one episode at a time in a process pool over
-the machine's cores, while the batched policies run in this process; ``--per-episode`` sends every
-policy to the pool (the path before batching). The example trajectories of ``--out`` are recorded
-per episode. Results are gathered in seed order, so the table is identical for any number of
-workers and either path (the rows' ``wall_s``: the episode's own wall time, or for a batch its
-wall time over its lanes). Columns:
+How the episodes run: the seeds are dealt into chunks, one per worker process (interleaved, so the
+chunks cost about the same; one numba and one BLAS thread per worker: the processes are the
+parallelism), and each chunk flies every policy (:func:`fly_chunk`). The policies that can fly as
+lanes (:attr:`tether_env.policies.Policy.batchable`: passive, schedules, tension-setpoint, npc,
+the learned selectors, deterministic PPO agents) fly together as the lanes of one native vector
+environment per action mode (:func:`fly_shared`, :func:`tether_env.envs.rollout.run_shared`): one
+batched kernel call per control step for all lanes, :meth:`~tether_env.policies.Policy.command_batch`
+for their commands (a PPO agent one network call for its lanes due for an action), and each seed's
+policies ride one lane for as long as they command the same float32 action, the lane copied
+(:meth:`~tether_env.envs.core.Batch.copy_lane`) when one parts. The main job's passive tether,
+late optimum, npc and selector all hold the reel until 150 s, so the approach is flown once per
+seed instead of four times. The environment is deterministic and lane i gives bit for bit what the
+single environment reset with the same seed gives (the ``gram`` set's Mars-GRAM profile
+included), so the rows are those of the per-episode path. A policy that cannot fly as lanes (a
+stochastic PPO agent, npc-identify-select) flies one episode at a time in its chunk's worker;
+``--per-episode`` flies every policy so (the path before batching, the reference the tests compare
+with). The example trajectories of ``--out`` are recorded in the same runs. Results are gathered in
+seed order, so the table is identical for any number of workers and either path (the rows'
+``wall_s``: the episode's own wall time, or for a batch its wall time over its episodes). Columns:
 
 - *within limits*: captured into a bound orbit with zero constraint cost (never above the working
   tension or temperature limit, never slack; the tension as ``mission.tension_check`` reads it: v1
@@ -585,7 +590,7 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=positive_int, default=None, help="processes, >= 1 (default: all cores)")
     ap.add_argument("--per-episode", action="store_true",
                     help="fly every policy one episode at a time in the process pool (default: the batchable "
-                         "policies as lanes of one vector environment; the same rows)")
+                         "policies as shared lanes of a vector environment per chunk of seeds; the same rows)")
     ap.add_argument("--ceiling", default="auto",
                     help="per-seed ceiling file (default: configs/ceiling/<scenario>-<dispersions>-<model>.json "
                          "if it exists; 'none': no ceiling row)")

@@ -112,3 +112,20 @@ def test_run_shared_refuses_what_it_cannot_fly():
         run_shared(venv, [Passive(), Passive()], [1, 2], record=-1)
     with pytest.raises(ValueError, match="at least one policy"):
         run_shared(venv, [], [1, 2])
+
+
+def test_lanes_measurements_are_the_lane_by_lane_dicts():
+    from tether_env.envs.core import lanes_measurements, measurements
+
+    venv = TetherAerocaptureVectorEnv(num_envs=5, scenario=SCENARIO, dispersions="nominal")
+    venv.reset(seed=[1, 2, 3, 4, 5])
+    b = venv.batch
+    b.step(check_action(np.full(5, 0.2), 5), np.ones(5, dtype=bool))
+    b.M[3, :] = np.nan  # a lane whose measurement went non-finite still reads as one
+    lanes = [4, 0, 3]
+    got = lanes_measurements(b, lanes)
+    for lane, m in zip(lanes, got, strict=True):
+        ref = measurements(b, lane)
+        assert list(m) == list(ref)
+        assert all(type(v) is float for v in m.values())
+        assert np.array_equal(np.array(list(m.values())), np.array(list(ref.values())), equal_nan=True)

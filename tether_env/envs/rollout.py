@@ -73,7 +73,7 @@ def run_episodes(venv, policy: Policy, seeds, options: dict | None = None) -> li
     finished; reset it before stepping it again.
     """
     from tether_env.envs.aerocapture import check_action
-    from tether_env.envs.core import command_to_action_value, measurements
+    from tether_env.envs.core import command_to_action_value, lanes_measurements
     from tether_env.envs.kernels import M_TEMPERATURE_MAX, M_TENSION_PEAK
 
     cfg = venv.cfg
@@ -93,7 +93,7 @@ def run_episodes(venv, policy: Policy, seeds, options: dict | None = None) -> li
     actions = np.zeros(n)
     while active.any():
         idx = np.flatnonzero(active)
-        cmd = np.asarray(policy.command_batch([measurements(b, int(i)) for i in idx], idx), dtype=float)
+        cmd = np.asarray(policy.command_batch(lanes_measurements(b, idx), idx), dtype=float)
         if cmd.shape != (len(idx),):
             raise ValueError(f"policy {policy.name}: command_batch returned shape {cmd.shape} for {len(idx)} lanes")
         # as run_episode: the command as the env's float32 action (command_to_action), in each
@@ -142,7 +142,7 @@ def run_shared(venv, policies: list[Policy], seeds, options: dict | None = None,
     :func:`run_episode` with ``record=True`` gives it (``"trajectory"`` in the result).
     """
     from tether_env.envs.aerocapture import check_action
-    from tether_env.envs.core import command_to_action_value, measurements
+    from tether_env.envs.core import command_to_action_value, lanes_measurements
     from tether_env.envs.kernels import M_TEMPERATURE_MAX, M_TENSION_PEAK
 
     cfg = venv.cfg
@@ -186,7 +186,7 @@ def run_shared(venv, policies: list[Policy], seeds, options: dict | None = None,
     pos = np.zeros(n, dtype=np.int64)
     while live.any():
         lanes = np.unique(host[live])
-        meas = {int(lane): measurements(b, int(lane)) for lane in lanes}
+        meas = dict(zip(lanes.tolist(), lanes_measurements(b, lanes), strict=True))
         for p, pol in enumerate(policies):
             idx = np.flatnonzero(live[p])
             if not idx.size:
