@@ -21,6 +21,7 @@ Names (:func:`agents.registry.make_policy`, the ``--policy`` of ``python -m agen
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -115,10 +116,7 @@ class PPOPolicy(Policy):
     """
 
     def __init__(self, path: str | Path, which: str = "best", deterministic: bool = True):
-        import pickle
-
         import yaml
-        from stable_baselines3 import PPO
 
         from tether_env.envs import env_id_kwargs
         from tether_env.envs.core import build_config
@@ -148,23 +146,38 @@ class PPOPolicy(Policy):
         self.cfg = cfg
         # the resolved T_ref the environment reads for a NaN temperature (thermal model off)
         self._t_ref = float(cfg.base_model.tp.reference_temperature_K)
-        with open(stats, "rb") as fh:
-            vn = pickle.load(fh)
-        self._obs_rms, self._clip_obs, self._eps = vn.obs_rms, vn.clip_obs, vn.epsilon
-        self._norm = bool(vn.norm_obs)
-        self.model = PPO.load(model_file, device="cpu")
-        self.residual = load_residual(hp, run)
+        self._model_file = model_file
+        self._model = None
         self.deterministic = bool(deterministic)
-        self._layers = actor_layers(self.model) if self.deterministic else None
+        # the deterministic actor and the statistics, from the actor cache when it holds this model
+        # (no stable-baselines3 or torch import: ~2.5 s a process), else read from the files
+        cached = read_actor_cache(model_file, stats) if self.deterministic else None
+        if cached is not None:
+            self._layers, self._obs_rms, self._clip_obs, self._eps, self._norm, obs_shape, self._low, self._high = cached
+        else:
+            import pickle
+
+            import stable_baselines3  # noqa: F401 - VecNormalize's class, for the pickle
+
+            with open(stats, "rb") as fh:
+                vn = pickle.load(fh)
+            self._obs_rms, self._clip_obs, self._eps = vn.obs_rms, vn.clip_obs, vn.epsilon
+            self._norm = bool(vn.norm_obs)
+            self._layers = actor_layers(self.model) if self.deterministic else None
+            obs_shape = tuple(self.model.observation_space.shape)
+            self._low = np.asarray(self.model.action_space.low, dtype=np.float32)
+            self._high = np.asarray(self.model.action_space.high, dtype=np.float32)
+            if self._layers is not None:
+                write_actor_cache(model_file, stats, self._layers, self._obs_rms, self._clip_obs, self._eps,
+                                  self._norm, obs_shape, self._low, self._high)
+        self.residual = load_residual(hp, run)
         self.n_stack = int(hp.get("frame_stack", 1))
         self._obs_dim = len(self._obs_rms.mean)
-        if self.model.observation_space.shape != (self._obs_dim * self.n_stack,):
-            raise ValueError(f"ppo:{path}: the network takes {self.model.observation_space.shape} observations, not "
+        if obs_shape != (self._obs_dim * self.n_stack,):
+            raise ValueError(f"ppo:{path}: the network takes {obs_shape} observations, not "
                              f"frame_stack {self.n_stack} x {self._obs_dim}")
         self._stack = np.zeros((self.n_stack, self._obs_dim), dtype=np.float32)
         self._stack_lanes: np.ndarray | None = None
-        self._low = np.asarray(self.model.action_space.low, dtype=np.float32)
-        self._high = np.asarray(self.model.action_space.high, dtype=np.float32)
         # deterministic through mlp_actions: a lane's action does not depend on the other lanes
         self.batchable = self._layers is not None
         self.name = f"ppo:{run.name}"
@@ -174,6 +187,25 @@ class PPOPolicy(Policy):
         self._cmd_lanes: np.ndarray | None = None
         self._base: ResidualBase | None = None
         self._base_lanes: ResidualBase | None = None
+
+    @property
+    def model(self):
+        """The stable-baselines3 PPO model (loaded on first use: the deterministic actor flies
+        without it)."""
+        if self._model is None:
+            from stable_baselines3 import PPO
+
+            self._model = PPO.load(self._model_file, device="cpu")
+        return self._model
+
+    def __deepcopy__(self, memo):
+        import copy
+
+        new = copy.copy(self)
+        memo[id(self)] = new
+        for k, v in self.__dict__.items():
+            setattr(new, k, v if k == "_model" else copy.deepcopy(v, memo))
+        return new
 
     def reset(self, scenario) -> None:
         self._next = 0.0
@@ -254,6 +286,76 @@ class PPOPolicy(Policy):
             for j, a in zip(due, self.actions(obs), strict=True):
                 self._cmd_lanes[idx[j]] = self._to_command(float(a), measurements[j], self._base_lanes, int(idx[j]))
         return self._cmd_lanes[idx].copy()
+
+
+#: bump when what the actor cache stores, or how actor_layers reads a network, changes
+ACTOR_CACHE_FORMAT = 1
+
+
+def _actor_cache_file(model_file: Path, stats: Path) -> Path | None:
+    """The actor cache's file for this model and its statistics (keyed on their bytes), or None
+    without a writable cache folder (:func:`tether_env.physics._jit.kernel_cache_dir`'s)."""
+    import hashlib
+
+    from tether_env.physics._jit import kernel_cache_dir
+
+    folder = kernel_cache_dir()
+    if folder is None:
+        return None
+    h = hashlib.sha256(f"ppo-actor-{ACTOR_CACHE_FORMAT}".encode())
+    for f in (model_file, stats):
+        h.update(b"\0")
+        h.update(Path(f).read_bytes())
+    return folder / "ppo_actors" / f"{h.hexdigest()[:24]}.npz"
+
+
+def read_actor_cache(model_file: Path, stats: Path):
+    """What :class:`PPOPolicy` needs of a deterministic agent, from the actor cache (written by
+    :func:`write_actor_cache` from stable-baselines3's own files, keyed on their bytes), or None:
+    ``(layers, obs_rms, clip_obs, epsilon, norm_obs, obs_shape, action_low, action_high)``."""
+    from types import SimpleNamespace
+
+    path = _actor_cache_file(model_file, stats)
+    if path is None or not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            kinds = [str(k) for k in z["kinds"]]
+            layers, j = [], 0
+            for kind in kinds:
+                if kind == "linear":
+                    layers.append(("linear", z[f"w{j}"], z[f"b{j}"]))
+                    j += 1
+                else:
+                    layers.append((kind,))
+            rms = SimpleNamespace(mean=z["obs_mean"], var=z["obs_var"])
+            return (layers, rms, float(z["clip_obs"]), float(z["epsilon"]), bool(z["norm_obs"]),
+                    tuple(int(x) for x in z["obs_shape"]), z["action_low"], z["action_high"])
+    except (OSError, KeyError, ValueError):  # a damaged entry: read the agent's own files
+        return None
+
+
+def write_actor_cache(model_file, stats, layers, obs_rms, clip_obs, epsilon, norm_obs, obs_shape, low, high) -> None:
+    """Store a deterministic agent's actor and statistics in the actor cache (best effort)."""
+    path = _actor_cache_file(model_file, stats)
+    if path is None:
+        return
+    arrays = {"kinds": np.array([layer[0] for layer in layers]), "obs_mean": np.asarray(obs_rms.mean),
+              "obs_var": np.asarray(obs_rms.var), "clip_obs": np.float64(clip_obs), "epsilon": np.float64(epsilon),
+              "norm_obs": np.bool_(norm_obs), "obs_shape": np.array(obs_shape, dtype=np.int64),
+              "action_low": low, "action_high": high}
+    j = 0
+    for layer in layers:
+        if layer[0] == "linear":
+            arrays[f"w{j}"], arrays[f"b{j}"] = layer[1], layer[2]
+            j += 1
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npz")
+        np.savez(tmp, **arrays)
+        os.replace(tmp, path)  # atomic: a reader sees the whole entry or none
+    except OSError:
+        pass
 
 
 def actor_layers(model) -> list | None:
