@@ -62,11 +62,28 @@ from tether_env.physics.measure import (  # noqa: F401 - the measurement columns
 
 
 def typed_list(items):
-    """A numba typed List of per-lane argument tuples (one type for any number of lanes)."""
-    lst = typed.List()
-    for it in items:
-        lst.append(it)
+    """A numba typed List of per-lane argument tuples (one type for any number of lanes). Built by
+    compiled functions cached on disk: the typed List's own methods, called from Python, compile
+    for the item type in every process (~0.8 s at a vector environment's first step)."""
+    items = list(items)
+    if not items:
+        return typed.List()
+    lst = _list_of(items[0])
+    for it in items[1:]:
+        _list_append(lst, it)
     return lst
+
+
+@njit(cache=True)
+def _list_of(item):
+    lst = typed.List()
+    lst.append(item)
+    return lst
+
+
+@njit(cache=True)
+def _list_append(lst, item):
+    lst.append(item)
 
 
 # --- episode book-keeping (observation, reward, costs, termination), one lane at a time ------------
