@@ -258,7 +258,7 @@ def fly_chunk(names: list[str], seeds: list[int], scenario, dispersions: str, mo
     """The rows of every policy of ``names`` on ``seeds``: the batchable ones together on shared
     lanes (:func:`fly_shared`), the others one episode at a time (:func:`_worker`'s rows). The first
     ``record`` seeds' rows carry their ``"trajectory"``. ``policies``: already built ones by name
-    (default: built here, once per process)."""
+    (default: built here, once per worker process)."""
     from .registry import make_policy
 
     built = {}
@@ -447,8 +447,14 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
         tasks = [(p, c, scenario, dispersions, model, ctrl_dt, False) for p in policies for c in chunks]
         tasks += [(p, seeds[:n_rec], scenario, dispersions, model, ctrl_dt, True) for p in policies if n_rec]
         run = _worker
-    if workers == 1 or len(tasks) == 1:
-        results = [run(t) for t in tasks]
+    if workers == 1 or len(tasks) == 1:  # in this process, with policies built afresh for this call
+        if per_episode:
+            results = [run(t) for t in tasks]
+        else:
+            from .registry import make_policy
+
+            built = {p: make_policy(p) for p in policies}
+            results = [fly_chunk(*t, policies=built) for t in tasks]
     else:
         import multiprocessing as mp
 
