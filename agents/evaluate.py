@@ -195,8 +195,9 @@ def episode_row(policy_name: str, seed: int, r: dict, scenario, wall_s: float) -
             "return": float(r["return"]), "wall_s": wall_s}
 
 
-def _worker(task: tuple) -> list[dict]:
-    """Fly ``policy`` on ``seeds`` one episode at a time (one process; env and policy cached per process)."""
+def _worker(task: tuple, policy=None) -> list[dict]:
+    """Fly ``policy`` on ``seeds`` one episode at a time (one process; env and policy cached per
+    process; ``policy``: an already built one to fly instead, with its own environment)."""
     policy_name, seeds, scenario, dispersions, model, ctrl_dt, record = task
     from tether_env.envs.aerocapture import TetherAerocaptureEnv
     from tether_env.envs.rollout import run_episode
@@ -204,12 +205,17 @@ def _worker(task: tuple) -> list[dict]:
     from .registry import make_policy
 
     key = (policy_name, scenario, dispersions, model, ctrl_dt)
-    if key not in _CACHE:
-        pol = make_policy(policy_name)
+    if policy is not None:
+        pol = policy
         env = TetherAerocaptureEnv(scenario=scenario, model=model, action_mode=pol.mode, ctrl_dt_s=ctrl_dt,
                                    dispersions=dispersions)
-        _CACHE[key] = (pol, env)
-    pol, env = _CACHE[key]
+    else:
+        if key not in _CACHE:
+            pol = make_policy(policy_name)
+            env = TetherAerocaptureEnv(scenario=scenario, model=model, action_mode=pol.mode, ctrl_dt_s=ctrl_dt,
+                                       dispersions=dispersions)
+            _CACHE[key] = (pol, env)
+        pol, env = _CACHE[key]
     rows = []
     for seed in seeds:
         t0 = time.perf_counter()
@@ -271,11 +277,10 @@ def fly_chunk(names: list[str], seeds: list[int], scenario, dispersions: str, mo
             built[p] = _CACHE[key]
     shared = [p for p in names if built[p].batchable]
     rows = fly_shared(shared, seeds, scenario, dispersions, model, ctrl_dt, record, policies=built) if shared else {}
-    for p in names:
+    for p in names:  # the others one episode at a time, the recorded seeds first
         if p not in shared:
-            rows[p] = _worker((p, seeds[record:], scenario, dispersions, model, ctrl_dt, False))
-            if record:
-                rows[p] = _worker((p, seeds[:record], scenario, dispersions, model, ctrl_dt, True)) + rows[p]
+            rows[p] = (_worker((p, seeds[:record], scenario, dispersions, model, ctrl_dt, True), built[p])
+                       + _worker((p, seeds[record:], scenario, dispersions, model, ctrl_dt, False), built[p]))
     return {p: rows[p] for p in names}
 
 

@@ -139,3 +139,27 @@ def test_cli_per_episode_flag(capsys):
     assert main(["--policy", "passive", "--episodes", "1", "--workers", "1", "--per-episode", "--json",
                  "--scenario", SCENARIO, "--ceiling", "none"]) == 0
     assert '"within_limits"' in capsys.readouterr().out
+
+
+class _WaitThenReelIn(Policy):
+    """Not batchable (the default): the chunk flies it one episode at a time beside the lanes."""
+
+    def command(self, m):
+        return 0.0 if m["t_s"] < 150.0 else -5.0
+
+
+def test_a_chunk_flies_the_policies_that_cannot_share_lanes_per_episode():
+    from agents.evaluate import _worker, fly_chunk
+
+    seeds = eval_seeds(3)
+    pol = _WaitThenReelIn()
+    assert not pol.batchable
+    kw = dict(scenario=SCENARIO, dispersions="nominal", model="lumped", ctrl_dt=None)
+    got = fly_chunk(["passive", "wait"], seeds, record=2, policies={"wait": pol}, **kw)
+    ref = _worker(("wait", seeds[:2], SCENARIO, "nominal", "lumped", None, True), _WaitThenReelIn()) + \
+        _worker(("wait", seeds[2:], SCENARIO, "nominal", "lumped", None, False), _WaitThenReelIn())
+    assert _strip(got["wait"]) == _strip(ref)
+    assert ["trajectory" in r for r in got["wait"]] == ["trajectory" in r for r in got["passive"]] == [True, True, False]
+    alone = evaluate(["passive"], scenario=SCENARIO, episodes=3, workers=1, ceiling=None, per_episode=True)
+    assert [{k: v for k, v in r.items() if k != "trajectory"} for r in _strip(got["passive"])] == \
+        _strip(alone["rows"]["passive"])
