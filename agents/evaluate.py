@@ -442,7 +442,8 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
         # every policy on each chunk of seeds, the batchable ones sharing lanes while they agree
         # (fly_chunk): one chunk per worker, more if it would exceed MAX_SHARED_LANES lanes;
         # interleaved seeds, so that the chunks cost about the same
-        n_chunks = min(len(seeds), max(workers, math.ceil(len(policies) * len(seeds) / MAX_SHARED_LANES)))
+        per_chunk = max(1, MAX_SHARED_LANES // len(policies))  # seeds a chunk may hold
+        n_chunks = min(len(seeds), max(workers, math.ceil(len(seeds) / per_chunk)))
         tasks = [(list(policies), seeds[i::n_chunks], scenario, dispersions, model, ctrl_dt,
                   sum(1 for s in seeds[i::n_chunks] if s in seeds[:n_rec])) for i in range(n_chunks)]
         run = _chunk_worker
@@ -453,12 +454,12 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
         tasks += [(p, seeds[:n_rec], scenario, dispersions, model, ctrl_dt, True) for p in policies if n_rec]
         run = _worker
     if workers == 1 or len(tasks) == 1:  # in this process, with policies built afresh for this call
-        if per_episode:
-            results = [run(t) for t in tasks]
-        else:
-            from .registry import make_policy
+        from .registry import make_policy
 
-            built = {p: make_policy(p) for p in policies}
+        built = {p: make_policy(p) for p in policies}
+        if per_episode:
+            results = [_worker(t, built[t[0]]) for t in tasks]
+        else:
             results = [fly_chunk(*t, policies=built) for t in tasks]
     else:
         import multiprocessing as mp

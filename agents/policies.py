@@ -331,7 +331,7 @@ def read_actor_cache(model_file: Path, stats: Path):
             rms = SimpleNamespace(mean=z["obs_mean"], var=z["obs_var"])
             return (layers, rms, float(z["clip_obs"]), float(z["epsilon"]), bool(z["norm_obs"]),
                     tuple(int(x) for x in z["obs_shape"]), z["action_low"], z["action_high"])
-    except (OSError, KeyError, ValueError):  # a damaged entry: read the agent's own files
+    except Exception:  # noqa: BLE001 - a damaged entry (truncated, empty, bad CRC, ...): read the agent's own files
         return None
 
 
@@ -349,13 +349,13 @@ def write_actor_cache(model_file, stats, layers, obs_rms, clip_obs, epsilon, nor
         if layer[0] == "linear":
             arrays[f"w{j}"], arrays[f"b{j}"] = layer[1], layer[2]
             j += 1
+    tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npz")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npz")
         np.savez(tmp, **arrays)
         os.replace(tmp, path)  # atomic: a reader sees the whole entry or none
     except OSError:
-        pass
+        tmp.unlink(missing_ok=True)
 
 
 def actor_layers(model) -> list | None:

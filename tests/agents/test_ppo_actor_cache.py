@@ -40,11 +40,14 @@ def test_cached_actor_is_the_agent(tmp_path, monkeypatch):
     assert np.array_equal(cached.actions(obs), fresh.actions(obs))
     np.testing.assert_allclose(cached.predict_sb3(obs), fresh.predict_sb3(obs), rtol=0, atol=0)  # loads on use
     assert cached._model is not None
-    # a damaged entry is ignored (and rewritten)
-    entries[0].write_bytes(b"not a zip")
-    again = P.PPOPolicy(RUN)
-    assert again._model is not None
-    _same(fresh, again)
+    # a damaged entry is ignored (and rewritten): not a zip, truncated, empty, a flipped byte
+    good = entries[0].read_bytes()
+    for bad in (b"not a zip", good[: len(good) // 2], b"", good[:200] + bytes([good[200] ^ 0xFF]) + good[201:]):
+        entries[0].write_bytes(bad)
+        again = P.PPOPolicy(RUN)
+        assert again._model is not None
+        _same(fresh, again)
+        assert entries[0].read_bytes() == good
     # sampling never uses the cache
     assert P.PPOPolicy(RUN, deterministic=False)._layers is None
 

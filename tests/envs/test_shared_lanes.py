@@ -129,3 +129,25 @@ def test_lanes_measurements_are_the_lane_by_lane_dicts():
         assert list(m) == list(ref)
         assert all(type(v) is float for v in m.values())
         assert np.array_equal(np.array(list(m.values())), np.array(list(ref.values())), equal_nan=True)
+
+
+class _Scribbler(Policy):
+    """Writes into the measurement dict it is given (no shipped policy does): each policy gets its
+    own dicts, and the trajectory records what it was given, as run_episode records it."""
+
+    def command(self, m):
+        m["cm_altitude_m"] *= 1e-3
+        return 0.0 if m["t_s"] < 100.0 else 5.0
+
+
+def test_a_policy_that_writes_into_its_measurements_changes_nothing_else():
+    pols = [Passive(), _Scribbler()]
+    venv = TetherAerocaptureVectorEnv(num_envs=2 * 2, scenario=SCENARIO, dispersions="nominal", overrides=SHORT)
+    res = run_shared(venv, pols, SEEDS[:2], record=2)
+    env = TetherAerocaptureEnv(scenario=SCENARIO, dispersions="nominal", overrides=SHORT)
+    for p, pol in enumerate([Passive(), _Scribbler()]):
+        for s, seed in enumerate(SEEDS[:2]):
+            ref = run_episode(env, pol, seed=seed, record=True)
+            assert _strip_traj(res[p][s]) == _strip_traj(ref)
+            for k in ref["trajectory"]:
+                assert np.array_equal(res[p][s]["trajectory"][k], ref["trajectory"][k]), (p, k)

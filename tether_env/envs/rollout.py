@@ -192,15 +192,16 @@ def run_shared(venv, policies: list[Policy], seeds, options: dict | None = None,
             if not idx.size:
                 continue
             on = host[p, idx]
-            cmd = np.asarray(pol.command_batch([dict(meas[int(lane)]) for lane in on], idx), dtype=float)
+            ms = [dict(meas[int(lane)]) for lane in on]  # each policy its own dicts
+            cmd = np.asarray(pol.command_batch(ms, idx), dtype=float)
             if cmd.shape != (len(idx),):
                 raise ValueError(f"policy {pol.name}: command_batch returned shape {cmd.shape} for {len(idx)} lanes")
             # as run_episodes: the command as the env's float32 action, in each episode's own range
             acts[p, idx] = command_to_action_value(cmd, b.cmd_lo[on], b.cmd_hi[on]).astype(np.float32)
-            for s in idx[idx < n_rec]:
-                rec, m = traj[p][s], meas[int(host[p, s])]
+            for j in np.flatnonzero(idx < n_rec):  # as run_episode records: the dict the policy was given
+                rec, m = traj[p][idx[j]], ms[j]
                 for k in keys:
-                    rec[k].append(cmd[np.searchsorted(idx, s)] if k == "command" else m[k])
+                    rec[k].append(cmd[j] if k == "command" else m[k])
         # riders that leave their lane: those whose action is not their lane owner's
         owner = host // n_seed
         cols = np.arange(n_seed)
