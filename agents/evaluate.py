@@ -74,12 +74,13 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-# The batches (numba's OpenMP threading layer, GNU libgomp here) run beside the process pool: with
-# libgomp's default wait policy a thread that reaches a parallel region's barrier first spins for the
-# other, which a pool worker holds, so the three processes burn the 2 cores in spin-waits. PASSIVE
-# idle threads sleep: the v1 main job took 94 s wall and 186 CPU-s against 107 s and 215 CPU-s
-# (2026-12-18, 2 cores). Read when libgomp loads (the first parallel kernel call, after this); the
-# pool's workers inherit it; a value the user set stands.
+# numba's OpenMP threading layer (GNU libgomp here) beside other busy processes: with libgomp's
+# default wait policy a thread that reaches a parallel region's barrier first spins for the others,
+# burning a core another process needs. PASSIVE idle threads sleep (when the batches ran in this
+# process beside a pool, 2026-12-18: the v1 main job 94 s wall and 186 CPU-s against 107 s and 215
+# CPU-s). The pool's workers now run one thread each (_init_worker); an in-process evaluation
+# (--workers 1) still runs parallel kernels. Read when libgomp loads (the first parallel kernel
+# call, after this); the pool's workers inherit it; a value the user set stands.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np  # noqa: E402

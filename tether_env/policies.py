@@ -55,10 +55,11 @@ class Policy(abc.ABC):
     #: "rate" (command in m/s) or "tension" (command in N)
     mode: str = "rate"
     name: str = "policy"
-    #: whether ``agents.evaluate`` flies this policy's seeds as lanes of one vector environment (its
-    #: per-step cost is small next to the physics, so one batched kernel call per step wins); False:
-    #: one episode at a time in a process pool (the default, for policies this package does not know;
-    #: ``npc``, whose predictor and not the environment is the cost, is one)
+    #: whether ``agents.evaluate`` may fly this policy's seeds as lanes of a vector environment,
+    #: beside the other policies on shared lanes (:func:`tether_env.envs.rollout.run_shared`): its
+    #: :meth:`command_batch` gives each lane what :meth:`command` gives alone, whatever the batch;
+    #: False: one episode at a time (the default, for policies this package does not know; a
+    #: stochastic PPO agent, npc-identify-select)
     batchable: bool = False
     #: whether the command never changes (it ignores the measurements and time): ``simulate`` then
     #: asks once, at t = 0, and holds it, instead of returning to Python at every control step
