@@ -205,17 +205,17 @@ def _worker(task: tuple, policy=None) -> list[dict]:
 
     from .registry import make_policy
 
+    def env_for(pol):
+        return TetherAerocaptureEnv(scenario=scenario, model=model, action_mode=pol.mode, ctrl_dt_s=ctrl_dt,
+                                    dispersions=dispersions)
+
     key = (policy_name, scenario, dispersions, model, ctrl_dt)
     if policy is not None:
-        pol = policy
-        env = TetherAerocaptureEnv(scenario=scenario, model=model, action_mode=pol.mode, ctrl_dt_s=ctrl_dt,
-                                   dispersions=dispersions)
+        pol, env = policy, env_for(policy)
     else:
         if key not in _CACHE:
             pol = make_policy(policy_name)
-            env = TetherAerocaptureEnv(scenario=scenario, model=model, action_mode=pol.mode, ctrl_dt_s=ctrl_dt,
-                                       dispersions=dispersions)
-            _CACHE[key] = (pol, env)
+            _CACHE[key] = (pol, env_for(pol))
         pol, env = _CACHE[key]
     rows = []
     for seed in seeds:
@@ -471,7 +471,10 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
     wall = time.perf_counter() - t0
     rows: dict[str, list] = {p: [] for p in policies}
     trajectories: dict[str, list] = {p: [] for p in policies}
-    if not per_episode:
+    if per_episode:  # a task: one policy's episodes, recorded or not
+        for task, res in zip(tasks, results, strict=True):
+            (trajectories if task[-1] else rows)[task[0]].extend(res)
+    else:  # a task: every policy's rows on a chunk, the recorded seeds' with their trajectories
         for res in results:
             for p, rs in res.items():
                 for r in rs:
@@ -479,12 +482,6 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
                         trajectories[p].append(dict(r))
                         del r["trajectory"]
                     rows[p].append(r)
-        results, tasks = [], []
-    for task, res in zip(tasks, results, strict=True):
-        if task[-1]:
-            trajectories[task[0]] = res
-        else:
-            rows[task[0]].extend(res)
     for p in policies:
         trajectories[p].sort(key=lambda r: r["seed"])
     for p in policies:

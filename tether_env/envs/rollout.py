@@ -13,6 +13,22 @@ import numpy as np
 
 from tether_env.policies import Policy
 
+#: the time series ``record`` keeps: measurement keys, then the policy's command
+TRAJECTORY_KEYS = ("t_s", "cm_altitude_m", "probe_altitude_m", "eccentricity", "deployed_length_m", "reel_speed_m_s",
+                   "tension_reel_N", "command")
+
+
+def episode_result(info: dict, ret, cost, t_max, temp_max) -> dict:
+    """An episode's result: its last ``info`` plus ``return``, ``total_cost``, ``max_tension_N``,
+    ``max_temperature_K`` (None without the thermal model), ``within_working_limits`` and its alias
+    ``within_limits`` (the docstring of :func:`run_episode`)."""
+    total = float(cost)
+    out = {**info, "return": float(ret), "total_cost": total, "max_tension_N": float(t_max),
+           "max_temperature_K": float(temp_max) if info["temperature_max_K"] is not None else None,
+           "within_working_limits": bool(info["success"] and total == 0.0)}
+    out["within_limits"] = out["within_working_limits"]  # alias (the evaluation's documented key)
+    return out
+
 
 def run_episode(env, policy: Policy, seed: int | None = None, options: dict | None = None,
                 record: bool = False) -> dict:
@@ -33,8 +49,7 @@ def run_episode(env, policy: Policy, seed: int | None = None, options: dict | No
     policy.reset(u.cfg.scenario)
     ret = cost = 0.0
     t_max = temp_max = 0.0
-    traj: dict[str, list] = {k: [] for k in ("t_s", "cm_altitude_m", "probe_altitude_m", "eccentricity",
-                                             "deployed_length_m", "reel_speed_m_s", "tension_reel_N", "command")}
+    traj: dict[str, list] = {k: [] for k in TRAJECTORY_KEYS}
     while True:
         m = u.measurements()
         cmd = policy.command(m)
@@ -49,10 +64,7 @@ def run_episode(env, policy: Policy, seed: int | None = None, options: dict | No
             temp_max = max(temp_max, info["temperature_max_K"])
         if term or trunc:
             break
-    out = {**info, "return": ret, "total_cost": cost, "max_tension_N": t_max,
-           "max_temperature_K": temp_max if info["temperature_max_K"] is not None else None,
-           "within_working_limits": bool(info["success"] and cost == 0.0)}
-    out["within_limits"] = out["within_working_limits"]  # alias (the evaluation's documented key)
+    out = episode_result(info, ret, cost, t_max, temp_max)
     if record:
         out["trajectory"] = {k: np.asarray(v, dtype=float) for k, v in traj.items()}
     return out
@@ -109,13 +121,7 @@ def run_episodes(venv, policy: Policy, seeds, options: dict | None = None) -> li
         temp_max[idx] = np.where(temp > temp_max[idx], temp, temp_max[idx])
         for j in np.flatnonzero(res["terminated"] | res["truncated"]):
             i = int(idx[j])
-            info = b.lane_info(res, int(j))
-            total = float(cost[i])
-            r = {**info, "return": float(ret[i]), "total_cost": total, "max_tension_N": float(t_max[i]),
-                 "max_temperature_K": float(temp_max[i]) if info["temperature_max_K"] is not None else None,
-                 "within_working_limits": bool(info["success"] and total == 0.0)}
-            r["within_limits"] = r["within_working_limits"]
-            out[i] = r
+            out[i] = episode_result(b.lane_info(res, int(j)), ret[i], cost[i], t_max[i], temp_max[i])
             active[i] = False
     return out  # type: ignore[return-value]
 
@@ -176,10 +182,8 @@ def run_shared(venv, policies: list[Policy], seeds, options: dict | None = None,
     live = np.ones((n_pol, n_seed), dtype=bool)
     ret, cost, t_max, temp_max = (np.zeros((n_pol, n_seed)) for _ in range(4))
     out: list[list[dict | None]] = [[None] * n_seed for _ in range(n_pol)]
-    keys = ("t_s", "cm_altitude_m", "probe_altitude_m", "eccentricity", "deployed_length_m", "reel_speed_m_s",
-            "tension_reel_N", "command")
     n_rec = min(int(record), n_seed)
-    traj = [[{k: [] for k in keys} for _ in range(n_rec)] for _ in range(n_pol)]
+    traj = [[{k: [] for k in TRAJECTORY_KEYS} for _ in range(n_rec)] for _ in range(n_pol)]
     acts = np.zeros((n_pol, n_seed), dtype=np.float32)
     actions = np.zeros(n)
     active = np.zeros(n, dtype=bool)
@@ -200,7 +204,7 @@ def run_shared(venv, policies: list[Policy], seeds, options: dict | None = None,
             acts[p, idx] = command_to_action_value(cmd, b.cmd_lo[on], b.cmd_hi[on]).astype(np.float32)
             for j in np.flatnonzero(idx < n_rec):  # as run_episode records: the dict the policy was given
                 rec, m = traj[p][idx[j]], ms[j]
-                for k in keys:
+                for k in TRAJECTORY_KEYS:
                     rec[k].append(cmd[j] if k == "command" else m[k])
         # riders that leave their lane: those whose action is not their lane owner's
         owner = host // n_seed
@@ -228,17 +232,11 @@ def run_shared(venv, policies: list[Policy], seeds, options: dict | None = None,
         t_max[live] = np.where(peak > t_max[live], peak, t_max[live])  # max() of run_episode: NaN skipped
         temp = res["M"][j, M_TEMPERATURE_MAX]  # NaN without the thermal model: skipped too
         temp_max[live] = np.where(temp > temp_max[live], temp, temp_max[live])
-        ended = res["terminated"] | res["truncated"]
-        for p, s in zip(*np.nonzero(live), strict=True):
-            jj = int(pos[host[p, s]])
-            if not ended[jj]:
-                continue
-            info = b.lane_info(res, jj)
-            total = float(cost[p, s])
-            r = {**info, "return": float(ret[p, s]), "total_cost": total, "max_tension_N": float(t_max[p, s]),
-                 "max_temperature_K": float(temp_max[p, s]) if info["temperature_max_K"] is not None else None,
-                 "within_working_limits": bool(info["success"] and total == 0.0)}
-            r["within_limits"] = r["within_working_limits"]
+        finished = np.zeros_like(live)
+        finished[live] = (res["terminated"] | res["truncated"])[j]  # the riders of the lanes that ended
+        for p, s in zip(*np.nonzero(finished), strict=True):
+            r = episode_result(b.lane_info(res, int(pos[host[p, s]])), ret[p, s], cost[p, s], t_max[p, s],
+                               temp_max[p, s])
             if s < n_rec:
                 r["trajectory"] = {k: np.asarray(v, dtype=float) for k, v in traj[p][s].items()}
             out[p][s] = r
