@@ -31,7 +31,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # agents/ from the
 import numba  # noqa: E402
 
 from agents.evaluate import eval_seeds  # noqa: E402
-from agents.registry import make_policy  # noqa: E402
+from agents.registry import check_policy_spec, make_policy  # noqa: E402
+from tether_env.cli import positive_int  # noqa: E402
 from tether_env.envs.core import Batch  # noqa: E402
 from tether_env.envs.rollout import run_episodes, run_shared  # noqa: E402
 from tether_env.envs.vector import TetherAerocaptureVectorEnv  # noqa: E402
@@ -67,12 +68,17 @@ def _strip(r: dict) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds", type=int, default=40, help="evaluation seeds (every fifth of 5x as many)")
+    ap.add_argument("--seeds", type=positive_int, default=40, help="evaluation seeds (every fifth of 5x as many)")
     ap.add_argument("--policy", nargs="+", default=MAIN_JOB)
     ap.add_argument("--scenario", default="control_benchmark_v1")
     ap.add_argument("--dispersions", default="nominal")
-    ap.add_argument("--repeats", type=int, default=2, help="alternating runs of both paths; the best of each")
+    ap.add_argument("--repeats", type=positive_int, default=2, help="alternating runs of both paths; the best of each")
     args = ap.parse_args(argv)
+    try:
+        for p in args.policy:
+            check_policy_spec(p)
+    except ValueError as exc:
+        ap.error(str(exc))
     numba.set_num_threads(1)
     seeds = eval_seeds(5 * args.seeds)[::5]
     pols = {p: make_policy(p) for p in args.policy}
