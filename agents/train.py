@@ -11,8 +11,9 @@ wrapped in ``VecNormalize``; lane i is seeded ``seed * n_envs + i`` (always belo
 with ``residual_policy: scheduled:<file.yaml>`` on the drag-scheduled selection's plan
 (``residual_scale`` x the speed limit, :class:`agents.residual.ResidualVecEnv`). Every
 ``eval_freq`` steps the deterministic policy flies the same held-out seeds (``eval_seed_base + k``,
-also below ``EVAL_SEED_BASE``), the rates go to TensorBoard and the best
-model is kept. Each run directory holds::
+also below ``EVAL_SEED_BASE``; ``eval_dispersions``: on each of those sets, the rates their mean), the
+rates go to TensorBoard and the best model is kept. ``curriculum`` changes the dispersion set the
+training episodes draw from as training goes (:mod:`agents.curriculum`). Each run directory holds::
 
     config.yaml        the resolved config (after command-line overrides)
     command.txt        the command line
@@ -51,7 +52,7 @@ PPO_KEYS = ("learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_
             "vf_coef", "max_grad_norm", "target_kl", "use_sde", "sde_sample_freq", "normalize_advantage")
 OUR_KEYS = ("env_kwargs", "n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "eval_freq",
             "n_eval_episodes", "eval_seed_base", "checkpoint_freq", "device", "residual_schedule", "residual_policy",
-            "residual_scale", "lagrangian", "frame_stack")
+            "residual_scale", "lagrangian", "frame_stack", "curriculum", "eval_dispersions")
 
 
 def load_config(path: str | Path, env_id: str | None = None) -> tuple[str, dict]:
@@ -80,7 +81,25 @@ def load_config(path: str | Path, env_id: str | None = None) -> tuple[str, dict]
 
     parse(hp.get("lagrangian"), f"{path}: {env_id}: lagrangian")  # a bad setting fails before training
     frame_stack(hp, f"{path}: {env_id}")
+    from .curriculum import parse as parse_curriculum
+
+    parse_curriculum(hp.get("curriculum"), f"{path}: {env_id}: curriculum")
+    eval_tiers(hp, f"{path}: {env_id}")
     return env_id, hp
+
+
+def eval_tiers(hp: dict, where: str = "config") -> list[str]:
+    """The dispersion sets the held-out check flies (``eval_dispersions``; default the training
+    environment's): the check's within-limits rate is their mean, and the best model is kept on it."""
+    from tether_env import dispersions as disp
+
+    default = [hp.get("env_kwargs", {}).get("dispersions", "none")]
+    tiers = hp.get("eval_dispersions", default)
+    if (not isinstance(tiers, list) or not tiers or len(set(tiers)) != len(tiers)
+            or any(t not in disp.names() for t in tiers)):
+        raise ValueError(f"{where}: eval_dispersions: {tiers!r} must be a list of distinct dispersion sets "
+                         f"({', '.join(disp.names())})")
+    return list(tiers)
 
 
 def frame_stack(hp: dict, where: str = "config") -> int:
@@ -107,12 +126,14 @@ def policy_kwargs_from(cfg: dict) -> dict:
     return pk
 
 
-def make_venv(env_id: str, n_envs: int, env_kwargs: dict, residual: dict | None = None):
+def make_venv(env_id: str, n_envs: int, env_kwargs: dict, residual: dict | None = None, tier_chooser=None):
     """The SB3 VecEnv (native vector env); with ``residual`` (:func:`agents.residual.load_residual`)
-    the agent's action is a residual on its base plan (:class:`agents.residual.ResidualVecEnv`)."""
+    the agent's action is a residual on its base plan (:class:`agents.residual.ResidualVecEnv`);
+    ``tier_chooser`` (an :class:`agents.curriculum.Curriculum`) picks each episode's dispersion set."""
     from tether_env.envs.sb3 import TetherAerocaptureSB3VecEnv
 
     venv = TetherAerocaptureSB3VecEnv(num_envs=n_envs, **{**env_id_kwargs(env_id), **env_kwargs})
+    venv.venv.batch.tier_chooser = tier_chooser
     if residual is not None:
         from .residual import ResidualVecEnv
 
@@ -206,7 +227,13 @@ def train(config: str | Path, total_timesteps: int | None = None, seed: int = 0,
 
         shutil.copy(residual["path"], run / residual["path"].name)  # the run keeps the plan it learnt on
     torch.set_num_threads(1)
-    venv = make_venv(env_id, n_envs, env_kwargs, residual)
+    from .curriculum import Curriculum
+    from .curriculum import parse as parse_curriculum
+
+    stages = parse_curriculum(resolved.get("curriculum"))
+    curriculum = Curriculum(stages, seed) if stages is not None else None
+    tiers = eval_tiers(resolved)
+    venv = make_venv(env_id, n_envs, env_kwargs, residual, curriculum)
     venv.seed(seed * n_envs)  # lane i: seed * n_envs + i (SB3's make_vec_env convention, disjoint per seed)
     from .lagrangian import parse
 
@@ -255,6 +282,8 @@ def train(config: str | Path, total_timesteps: int | None = None, seed: int = 0,
 
         def _on_step(self) -> bool:
             t = self.num_timesteps
+            if curriculum is not None:
+                curriculum.timesteps = t
             if eval_freq and t >= self.next_eval:
                 self.next_eval += eval_freq
                 self._evaluate()
@@ -265,8 +294,17 @@ def train(config: str | Path, total_timesteps: int | None = None, seed: int = 0,
             return True
 
         def _evaluate(self):
-            res = evaluate_vec(self.model, norm_env, env_id, env_kwargs, eval_seeds, residual, n_stack)
+            if tiers == [env_kwargs.get("dispersions", "none")]:
+                res = evaluate_vec(self.model, norm_env, env_id, env_kwargs, eval_seeds, residual, n_stack)
+            else:  # the mean over the named sets, each tier's rates beside it
+                per = {t: evaluate_vec(self.model, norm_env, env_id, {**env_kwargs, "dispersions": t}, eval_seeds,
+                                       residual, n_stack) for t in tiers}
+                res = {k: float(np.mean([r[k] for r in per.values()])) for k in next(iter(per.values()))}
+                res["per_tier"] = per
             res["timesteps"] = int(self.num_timesteps)
+            if curriculum is not None:
+                res["curriculum_stage"] = curriculum.stage_at(self.num_timesteps)
+                res["episodes_per_tier"] = dict(curriculum.counts)
             if penalty is not None:
                 res["lambda"] = penalty.lam
             history.append(res)

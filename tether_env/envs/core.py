@@ -412,6 +412,9 @@ class Batch:
         self._lane_list = None  # the typed list of self._args for the batched kernel
         self._status = np.zeros(n, dtype=np.int64)
         self._tuner = ThreadTuner()
+        #: None, or a callable ``lane -> dispersion set name`` asked at every reset which set the
+        #: lane's new episode draws from (a training curriculum, agents.curriculum); None: cfg's
+        self.tier_chooser = None
 
     # --- lanes ---------------------------------------------------------------------------------
     def install(self, i: int, model) -> None:
@@ -495,7 +498,8 @@ class Batch:
         the scenario changed, put the state on the approach hyperbola. Returns the reset info."""
         cfg = self.cfg
         base = cfg.scenario
-        values = disp.draw(cfg.dispersions, rng, base, eval_index=eval_index)
+        tier = cfg.dispersions if self.tier_chooser is None else self.tier_chooser(i)
+        values = disp.draw(tier, rng, base, eval_index=eval_index)
         extra = {}
         if options:
             unknown = set(options) - {"overrides"}

@@ -1,0 +1,44 @@
+# rate_residual_v1_lagrangian_stack4.yaml with a curriculum from the nominal tier to gram (issue 14:
+# "curriculum from the nominal tier to gram"): the first 150k steps draw the main tier, then half the
+# training episodes fly the gram set's fitted Gauss-Markov density profiles (altitude-varying; training
+# seeds never fly the 200 Mars-GRAM profiles the evaluation flies). The held-out check flies both sets
+# (64 seeds each) and the best model is kept on their mean within-limits rate.
+TetherAerocapture-v1:
+  residual_schedule: configs/policies/open_loop_v1.yaml
+  residual_scale: 0.3
+  env_kwargs:
+    scenario: control_benchmark_v1
+    action_mode: rate
+    ctrl_dt_s: 10.0
+    dispersions: nominal
+    observation: measured
+    reward_weights: {tension: 5.0, temperature: 10.0}
+  n_envs: 16
+  n_timesteps: 400000
+  policy: MlpPolicy
+  policy_kwargs:
+    net_arch: [64, 64]
+    activation_fn: tanh
+    log_std_init: -1.5
+  normalize:
+    norm_obs: true
+    norm_reward: true
+    clip_obs: 10.0
+  n_steps: 128               # x 16 lanes = 2048 per update (SB3 default)
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: 3.0e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  eval_freq: 50000
+  n_eval_episodes: 64
+  eval_seed_base: 900000000  # held out; below tether_env.envs.EVAL_SEED_BASE
+  checkpoint_freq: 100000
+  lagrangian: {cost_limit: 0.0, lr: 0.01, lambda_init: 0.0, lambda_max: 2.0}
+  frame_stack: 4
+  curriculum:
+    - {from_step: 0, tiers: {nominal: 1.0}}
+    - {from_step: 150000, tiers: {nominal: 0.5, gram: 0.5}}
+  eval_dispersions: [nominal, gram]
