@@ -15,7 +15,9 @@ seeds are below the evaluation seeds), never the 200 profiles the evaluation fli
 The pick is asked by the environment at every lane reset (``Batch.tier_chooser``), from the
 curriculum's own generator (seeded with the training seed), in the order the lanes reset, so a
 training run is as deterministic as one without a curriculum. The stage is the one of the learner's
-timestep count at the reset (agents.train updates it every step).
+timestep count at the reset (agents.train updates it after every vector step: SB3 resets the
+finished lanes inside the step, so a stage starts one vector step, n_envs timesteps, after its
+``from_step``).
 """
 
 from __future__ import annotations
@@ -53,7 +55,7 @@ def parse(raw, where: str = "curriculum") -> list[tuple[int, dict[str, float]]] 
             if name not in disp.names():
                 raise ValueError(f"{w}.tiers: {name!r} is not a dispersion set; allowed: {', '.join(disp.names())}")
             if isinstance(wt, bool) or not isinstance(wt, (int, float)) or not (math.isfinite(wt) and wt > 0):
-                raise ValueError(f"{w}.tiers.{name}: {wt!r} must be a number > 0")
+                raise ValueError(f"{w}.tiers.{name}: {wt!r} must be a finite number > 0")
         total = float(sum(tiers.values()))
         stages.append((t, {name: float(wt) / total for name, wt in tiers.items()}))
     return stages
@@ -66,7 +68,9 @@ class Curriculum:
         if not stages:
             raise ValueError("curriculum: at least one stage is needed")
         self.stages = list(stages)
-        self.rng = np.random.default_rng([int(seed), 0x7C])  # its own stream: the lanes' draws are unchanged
+        # its own stream: picking draws nothing from the lanes' generators (but a lane's sets draw
+        # different amounts from its stream, so its later draws follow the tiers it flew)
+        self.rng = np.random.default_rng([int(seed), 0x7C])
         self.timesteps = 0
         self.counts: dict[str, int] = {}
 

@@ -54,8 +54,9 @@ seed order, so the table is identical for any number of workers and either path 
 - *share of held ceiling*: the same against the **held ceiling** (``agents.ceiling --hold-until-s
   150``, the committed ``...-held150.json`` or ``--held-ceiling FILE``): per seed, the best schedule
   with the draw known among those that hold the reel until 150 s, when the pass first shows the
-  density (the energy it has taken differs by ~10 % per 10 % of density there, and by 1e-4 J/kg at
-  50 s). The ceiling's own optima on the corridor's edges act from t = 0, before any measurement can
+  density (the energy it has taken differs by ~10 % per 10 % of density there, and by 0.004 J/kg per
+  10 % at 50 s; agents.identifiability: with flight-like sensors the density is not known before
+  ~125 s). The ceiling's own optima on the corridor's edges act from t = 0, before any measurement can
   tell a thin atmosphere from a thick one, so no policy that reads its measurements can be expected
   to reach them; the held ceiling is the bound for a policy that waits for the atmosphere to show
   (its row's *share of ceiling*: how much of the ceiling waiting keeps).

@@ -10,13 +10,16 @@ measurement record of the held reel (the six measurements of :data:`agents.selec
 once per control step, what the selectors read) is differentiated by central differences with
 respect to each dispersed key of :data:`agents.npc_select.IDENTIFY_KEYS` at the seed's own draw,
 and the Fisher information of the record up to time T, with white Gaussian noise of ``level`` x the
-flight-like one-sigmas of :data:`agents.select_noise.FLIGHT_SIGMAS` per sample and the dispersion
-widths as the Gaussian prior, gives the smallest posterior standard deviation any unbiased
-estimator can reach (in prior sigmas; 1 = nothing learned).
+flight-like one-sigmas of :data:`agents.select_noise.FLIGHT_SIGMAS` per sample, plus the dispersion
+widths as a Gaussian prior, gives the posterior standard deviation of a linearised estimator at
+the seed's draw (in prior sigmas; 1 = nothing learned).
 
-Why this is a bound in the right direction: white noise per sample is the sensor at its best (no
-bias, no correlation, no model-form error), and the Cramer-Rao bound is the best any estimator can
-do; a real filter knows less, so where the bound says the density is not yet known, it is not.
+What kind of bound this is: a local one, the Cramer-Rao bound with a Gaussian prior at the true
+draw (not the Van Trees bound averaged over the prior; the uniform emissivity is replaced by a
+Gaussian of its variance). Its sensor is the best case (white noise, no bias, no correlation, no
+model-form error), so a real filter knows less; where it says the density is not yet known, a
+flight filter would not know it either, unless the record were far from linear in the draw over
+the prior's width (the derivatives agree to 3 digits for steps of 0.01-0.5 prior sigmas).
 The noise-free environment itself has no such limit: there every key is in the record to float64
 rounding from the first step, which is a property of the simulation, not of a spacecraft
 (``level`` 0 is refused).
@@ -40,14 +43,14 @@ import numpy as np
 TIMES_S = (10, 25, 50, 75, 100, 125, 150)
 
 
-def prior_table(scenario, keys) -> list[tuple[str, str, float, float]]:
+def prior_table(scenario, keys, dispersions: str = "nominal") -> list[tuple[str, str, float, float]]:
     """Per key of ``keys``: (key, distribution kind, nominal value in file units, width), the
-    ``nominal`` dispersion table's entries for ``scenario``."""
+    ``dispersions`` set's entries for ``scenario`` (its own widths: ``hard``'s are wider)."""
     from tether_env import dispersions as disp
     from tether_env.scenario import to_dict
 
     raw = scenario.raw if scenario.raw else to_dict(scenario)
-    table = {key: (kind, par) for key, kind, par in disp.DISPERSIONS["nominal"]}
+    table = {key: (kind, par) for key, kind, par in disp.DISPERSIONS[dispersions]}
     out = []
     for key in keys:
         if key not in table:
@@ -107,7 +110,8 @@ def seed_draws(scenario: str, dispersions: str, seeds: list[int]) -> list[dict]:
 
 
 def record_jacobians(scenario: str, draws: list[dict], keys, steps: int, dz: float = 0.1,
-                     record_keys=None, seeds_per_batch: int = 8, progress: bool = True) -> np.ndarray:
+                     record_keys=None, seeds_per_batch: int = 8, progress: bool = True,
+                     dispersions: str = "nominal") -> np.ndarray:
     """d(record)/dz at each draw of ``draws`` (central differences of ``dz`` prior sigmas): shape
     (draws, steps, record keys, keys), the record being the measurements after control steps
     1 .. ``steps`` with the reel held (agents.select_data.held_records' record). NaN where a lane's
@@ -122,7 +126,7 @@ def record_jacobians(scenario: str, draws: list[dict], keys, steps: int, dz: flo
 
     record_keys = tuple(RECORD_KEYS if record_keys is None else record_keys)
     scn = load_scenario(scenario)
-    prior = prior_table(scn, keys)
+    prior = prior_table(scn, keys, dispersions)
     n_k = len(keys)
     per = 2 * n_k
     out = np.full((len(draws), steps, len(record_keys), n_k), np.nan)
@@ -139,7 +143,7 @@ def record_jacobians(scenario: str, draws: list[dict], keys, steps: int, dz: flo
             for j in range(n_k):
                 for s, sign in enumerate((1.0, -1.0)):
                     z = z0.copy()
-                    z[j] += sign * dz
+                    z[j] += sign * dz  # (no key of the v1 draws comes near its clipping bound)
                     # the other dispersed keys (the expansion coefficient) stay at the seed's draw
                     env.reset_lane(a * per + 2 * j + s, seed=0, options={"overrides": {**values, **from_z(prior, z)}})
         env.clear_autoreset()
@@ -188,7 +192,7 @@ def study(scenario: str, dispersions: str, seeds: list[int], levels=(1.0, 0.1, 0
         raise ValueError("dispersions: gram's density is a profile, not one scale; this study differentiates the "
                          "nominal set's keys (nominal or hard)")
     for lv in levels:
-        if not (isinstance(lv, (int, float)) and math.isfinite(lv) and lv > 0):
+        if isinstance(lv, bool) or not (isinstance(lv, (int, float)) and math.isfinite(lv) and lv > 0):
             raise ValueError(f"levels: {lv!r}: each must be a number > 0 (x the flight-like sigmas; the noise-free "
                              "record identifies every key to float64 rounding, which is no sensor)")
     scn = load_scenario(scenario)
@@ -199,9 +203,9 @@ def study(scenario: str, dispersions: str, seeds: list[int], levels=(1.0, 0.1, 0
     steps = max(steps_of.values())
     t0 = time.perf_counter()
     draws = seed_draws(scenario, dispersions, seeds)
-    prior = prior_table(scn, IDENTIFY_KEYS)
+    prior = prior_table(scn, IDENTIFY_KEYS, dispersions)
     z_true = np.array([to_z(prior, d) for d in draws])
-    J = record_jacobians(scenario, draws, IDENTIFY_KEYS, steps, dz=dz, progress=progress)
+    J = record_jacobians(scenario, draws, IDENTIFY_KEYS, steps, dz=dz, progress=progress, dispersions=dispersions)
     out = {"scenario": scenario, "dispersions": dispersions, "seeds": [int(s) for s in seeds],
            "keys": list(IDENTIFY_KEYS), "record_keys": list(RECORD_KEYS), "times_s": list(times_s),
            "flight_sigmas": {k: FLIGHT_SIGMAS[k] for k in RECORD_KEYS}, "levels": list(levels), "fd_step_z": dz,
@@ -342,10 +346,13 @@ def main(argv=None) -> int:
     ap.add_argument("--levels", type=float, nargs="+", default=[1.0, 0.1, 0.01],
                     help="noise levels, x the flight-like sigmas (> 0)")
     ap.add_argument("--fd-step-z", type=float, default=0.1, help="central-difference step, prior sigmas (0.001..1)")
-    ap.add_argument("--ceiling", default="configs/ceiling/control_benchmark_v1-nominal-lumped.json",
-                    help="the ceiling's per-seed file (agents.ceiling --export); with --held-ceiling, the seeds lost "
-                         "by holding are listed ('' to skip)")
-    ap.add_argument("--held-ceiling", default="configs/ceiling/control_benchmark_v1-nominal-lumped-held150.json")
+    ap.add_argument("--ceiling", default=None,
+                    help="the ceiling's per-seed file (agents.ceiling --export; default configs/ceiling/<scenario>-"
+                         "<dispersions>-lumped.json where it exists); with --held-ceiling, the seeds lost by "
+                         "holding are listed ('none' to skip)")
+    ap.add_argument("--held-ceiling", default=None,
+                    help="the held ceiling's file (default configs/ceiling/<scenario>-<dispersions>-lumped-held150.json "
+                         "where it exists; 'none' to skip)")
     ap.add_argument("--out", default="docs/benchmark/identifiability")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
@@ -356,22 +363,33 @@ def main(argv=None) -> int:
     for lv in args.levels:
         if not (math.isfinite(lv) and lv > 0):
             ap.error(f"--levels: {lv} must be > 0 (x the flight-like sigmas)")
+    # the ceiling files are checked before the study flies (a bad one would waste it)
+    files = []
+    for flag, given, suffix in (("--ceiling", args.ceiling, ""), ("--held-ceiling", args.held_ceiling, "-held150")):
+        if given == "none":
+            files.append(None)
+            continue
+        f = Path(given) if given is not None else Path(
+            f"configs/ceiling/{Path(args.scenario).stem}-{args.dispersions}-lumped{suffix}.json")
+        if not f.is_file():
+            if given is not None:
+                ap.error(f"{flag}: {f}: no such file")
+            f = None  # no default file for this benchmark: the list is skipped
+        else:
+            summ = json.loads(f.read_text()).get("summary", {})
+            if (summ.get("scenario"), summ.get("dispersions")) != (args.scenario, args.dispersions):
+                ap.error(f"{flag}: {f}: a ceiling of {summ.get('scenario')} / {summ.get('dispersions')}, not of "
+                         f"{args.scenario} / {args.dispersions}")
+        files.append(f)
     try:
         res = study(args.scenario, args.dispersions, eval_seeds(args.seeds), tuple(args.levels), dz=args.fd_step_z,
                     progress=not args.no_progress)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    if args.ceiling and args.held_ceiling:
-        for f in (args.ceiling, args.held_ceiling):
-            if not Path(f).is_file():
-                ap.error(f"--ceiling / --held-ceiling: {f}: no such file")
+    if all(f is not None for f in files):
         res["lost_by_holding_level"] = f"{args.levels[0]:g}"
-        try:
-            res["lost_by_holding"] = lost_by_holding(res, args.ceiling, args.held_ceiling,
-                                                     res["lost_by_holding_level"])
-        except ValueError as exc:
-            ap.error(f"--ceiling / --held-ceiling: {exc}")
+        res["lost_by_holding"] = lost_by_holding(res, files[0], files[1], res["lost_by_holding_level"])
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     res["command"] = "python -m agents.identifiability " + " ".join(sys.argv[1:] if argv is None else argv)

@@ -95,10 +95,10 @@ def eval_tiers(hp: dict, where: str = "config") -> list[str]:
 
     default = [hp.get("env_kwargs", {}).get("dispersions", "none")]
     tiers = hp.get("eval_dispersions", default)
-    if (not isinstance(tiers, list) or not tiers or len(set(tiers)) != len(tiers)
-            or any(t not in disp.names() for t in tiers)):
-        raise ValueError(f"{where}: eval_dispersions: {tiers!r} must be a list of distinct dispersion sets "
-                         f"({', '.join(disp.names())})")
+    if (not isinstance(tiers, list) or not tiers or any(not isinstance(t, str) or t not in disp.names() for t in tiers)
+            or len(set(tiers)) != len(tiers)):
+        raise ValueError(f"{where}: eval_dispersions: {tiers!r} must be a non-empty list of distinct dispersion "
+                         f"set names ({', '.join(disp.names())})")
     return list(tiers)
 
 

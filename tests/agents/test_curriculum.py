@@ -31,7 +31,7 @@ def test_stages_parse_and_pick_by_timestep():
     ([{"from_step": 5, "tiers": {"nominal": 1}}], "first stage starts at 0"),
     ([{"from_step": 0, "tiers": {"nominal": 1}}, {"from_step": 0, "tiers": {"gram": 1}}], "greater than"),
     ([{"from_step": 0, "tiers": {"mars": 1}}], "not a dispersion set"),
-    ([{"from_step": 0, "tiers": {"nominal": 0}}], "must be a number > 0"),
+    ([{"from_step": 0, "tiers": {"nominal": 0}}], "must be a finite number > 0"),
     ([{"from_step": 0}], "exactly the keys"),
     ([{"from_step": -1, "tiers": {"nominal": 1}}], "integer >= 0"),
 ])
@@ -95,6 +95,9 @@ TetherAerocaptureDumbbell-v1:
     assert hist[-1]["episodes_per_tier"]["nominal"] >= 4 and hist[-1]["episodes_per_tier"].get("gram", 0) >= 1
     bad = tmp_path / "bad.yaml"
     bad.write_text(cfg.read_text().replace("[nominal, gram]", "[nominal, mars]"))
+    with pytest.raises(ValueError, match="eval_dispersions"):
+        load_config(bad)
+    bad.write_text(cfg.read_text().replace("[nominal, gram]", "[{nominal: 1}]"))
     with pytest.raises(ValueError, match="eval_dispersions"):
         load_config(bad)
     bad.write_text(cfg.read_text().replace("from_step: 128", "from_step: 0"))

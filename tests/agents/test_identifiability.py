@@ -114,3 +114,23 @@ def test_lost_by_holding_lists_the_seeds_only_the_free_ceiling_flies(tmp_path):
     (tmp_path / "h.json").write_text(json.dumps({"summary": {"scenario": SCN, "dispersions": "hard"}, "rows": held}))
     with pytest.raises(ValueError, match="not of"):
         ident.lost_by_holding(res, tmp_path / "c.json", tmp_path / "h.json")
+
+
+def test_the_prior_is_the_chosen_sets_and_the_cli_checks_its_ceilings_first(tmp_path, capsys):
+    scn = load_scenario(SCN)
+    nominal = dict((k, w) for k, _, _, w in ident.prior_table(scn, IDENTIFY_KEYS))
+    hard = dict((k, w) for k, _, _, w in ident.prior_table(scn, IDENTIFY_KEYS, "hard"))
+    assert hard["atmosphere.density_scale"] == 0.25 and nominal["atmosphere.density_scale"] == 0.10
+    assert hard["approach.initial_radius_km"] == 0.5
+    # an explicit ceiling file that is not there: a usage error before anything is flown
+    with pytest.raises(SystemExit) as exc:
+        ident.main(["--seeds", "1", "--ceiling", str(tmp_path / "missing.json"), "--out", str(tmp_path / "a")])
+    assert exc.value.code == 2 and "no such file" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists()
+    # hard has no held-ceiling file: the study runs and skips the list
+    assert ident.main(["--dispersions", "hard", "--seeds", "1", "--levels", "1", "--no-progress",
+                       "--out", str(tmp_path / "b")]) == 0
+    import json
+
+    res = json.loads((tmp_path / "b" / "identifiability.json").read_text())
+    assert "lost_by_holding" not in res and (tmp_path / "b" / "identifiability.png").is_file()
