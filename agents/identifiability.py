@@ -336,6 +336,15 @@ def plot(res: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def _rounded(x):
+    """``x`` with every float to 4 significant digits (the file's numbers; the bound is not finer)."""
+    if isinstance(x, dict):
+        return {k: _rounded(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_rounded(v) for v in x]
+    return float(f"{x:.4g}") if isinstance(x, float) else x
+
+
 def main(argv=None) -> int:
     from .evaluate import eval_seeds
 
@@ -393,7 +402,7 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     res["command"] = "python -m agents.identifiability " + " ".join(sys.argv[1:] if argv is None else argv)
-    (out / "identifiability.json").write_text(json.dumps(res))
+    (out / "identifiability.json").write_text(json.dumps(_rounded(res)))  # 4 digits: ~0.6 MB, not 1.5
     plot(res, out / "identifiability.png")
     text = summary(res)
     (out / "identifiability.md").write_text(text.strip() + "\n")
