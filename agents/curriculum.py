@@ -76,13 +76,10 @@ class Curriculum:
 
     def weights_at(self, timesteps: int) -> dict[str, float]:
         """The tier weights of the stage in force at ``timesteps``."""
-        w = self.stages[0][1]
-        for start, tiers in self.stages:
-            if timesteps >= start:
-                w = tiers
-        return w
+        return self.stages[self.stage_at(timesteps)][1]
 
     def stage_at(self, timesteps: int) -> int:
+        """The index of the stage in force at ``timesteps`` (the first starts at 0)."""
         return max(j for j, (start, _) in enumerate(self.stages) if timesteps >= start)
 
     def __call__(self, lane: int) -> str:

@@ -80,7 +80,7 @@ def to_z(prior, values: dict) -> np.ndarray:
 
 def from_z(prior, z) -> dict:
     """File-unit overrides of the draw ``z`` (prior sigmas per key), clipped to the keys' allowed
-    ranges as the dispersion draw clips them (agents.npc_select flies the same mapping)."""
+    ranges as the dispersion draw clips them (agents.npc_select's fit flies it too)."""
     from tether_env import dispersions as disp
 
     out = {}
@@ -118,11 +118,10 @@ def record_jacobians(scenario: str, draws: list[dict], keys, steps: int, dz: flo
     episode ended."""
     from tqdm import tqdm
 
-    from tether_env.envs.core import lanes_measurements
     from tether_env.envs.vector import TetherAerocaptureVectorEnv
     from tether_env.scenario import load_scenario
 
-    from .select_data import RECORD_KEYS
+    from .select_data import RECORD_KEYS, fly_held
 
     record_keys = tuple(RECORD_KEYS if record_keys is None else record_keys)
     scn = load_scenario(scenario)
@@ -146,20 +145,7 @@ def record_jacobians(scenario: str, draws: list[dict], keys, steps: int, dz: flo
                     z[j] += sign * dz  # (no key of the v1 draws comes near its clipping bound)
                     # the other dispersed keys (the expansion coefficient) stay at the seed's draw
                     env.reset_lane(a * per + 2 * j + s, seed=0, options={"overrides": {**values, **from_z(prior, z)}})
-        env.clear_autoreset()
-        H = np.full((n, steps, len(record_keys)), np.nan)
-        hold = np.zeros((n, 1), np.float32)
-        alive = np.ones(n, dtype=bool)
-        for k in range(steps):
-            _, _, term, trunc, _ = env.step(hold)
-            env.clear_autoreset()
-            lanes = np.flatnonzero(alive)
-            for i, m in zip(lanes, lanes_measurements(env.batch, lanes), strict=True):
-                H[i, k] = [m[key] for key in record_keys]
-            alive &= ~(np.asarray(term) | np.asarray(trunc))
-            if not alive.any():
-                break
-        H = H.reshape(len(chunk), n_k, 2, steps, len(record_keys))
+        H = fly_held(env, steps, record_keys).reshape(len(chunk), n_k, 2, steps, len(record_keys))
         out[b:b + len(chunk)] = np.moveaxis((H[:, :, 0] - H[:, :, 1]) / (2.0 * dz), 1, -1)
         bar.update(len(chunk))
     bar.close()

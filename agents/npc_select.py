@@ -182,44 +182,19 @@ class IdentifySelect(HoldThenPick):
     def values(self, z) -> dict:
         """File-unit overrides of the draw ``z`` (prior sigmas per key; a uniform width w has sigma
         w / sqrt 3), clipped to the keys' allowed ranges as the dispersion draw clips them."""
-        out = {}
-        for (key, kind, base, w), zi in zip(self._prior, z, strict=True):
-            zi = float(zi)
-            if kind == "lognormal":
-                v = base * math.exp(w * zi)
-            elif kind == "normal_abs":
-                v = base + w * zi
-            elif kind == "normal_rel":
-                v = base * (1.0 + w * zi)
-            else:  # uniform_abs
-                v = base + w / math.sqrt(3.0) * zi
-            lo, hi = disp._BOUNDS.get(key, (-math.inf, math.inf))
-            out[key] = float(min(max(v, lo), hi))
-        return out
+        from .identifiability import from_z
+
+        return from_z(self._prior, z)
 
     def _histories(self, zs: list, lanes: int | None = None) -> np.ndarray:
         """The measurement records of the draws ``zs`` flown with the reel held for the recorded
         steps, one lane each: shape (len(zs), steps, measurements)."""
-        from tether_env.envs.core import measurements
+        from .select_data import fly_held
 
         env = self._env(len(self.keys) + 1 if lanes is None else lanes)
-        n_steps = len(self.history)
-        n = env.num_envs
-        for i in range(n):
+        for i in range(env.num_envs):
             env.reset_lane(i, seed=0, options={"overrides": self.values(zs[min(i, len(zs) - 1)])})
-        env.clear_autoreset()
-        H = np.full((n, n_steps, len(self.m_keys)), np.nan)
-        hold = np.zeros((n, 1), np.float32)
-        alive = np.ones(n, dtype=bool)
-        for k in range(n_steps):
-            _, _, term, trunc, _ = env.step(hold)
-            for i in np.flatnonzero(alive):
-                m = measurements(env.batch, int(i))
-                H[i, k] = [m[key] for key in self.m_keys]
-            alive &= ~(np.asarray(term) | np.asarray(trunc))
-            if not alive.any():
-                break
-        return H[:len(zs)]
+        return fly_held(env, len(self.history), self.m_keys)[:len(zs)]
 
     def identify(self) -> np.ndarray:
         """The MAP draw (prior sigmas per key) of the recorded measurements (module docstring, 2.)."""

@@ -56,7 +56,6 @@ def held_records(scenario, dispersions: str, seeds: list[int], sense_time_s: flo
     """The measurement records of ``seeds`` flown with the reel held: shape (seeds, steps, keys), the
     measurements after control steps 1 .. sense_time_s / ctrl_dt (what a policy is handed at t > 0
     before it acts at the sensing time); NaN after a lane's episode ended (an impact)."""
-    from tether_env.envs.core import measurements
     from tether_env.envs.vector import TetherAerocaptureVectorEnv
 
     if env is None:
@@ -67,15 +66,25 @@ def held_records(scenario, dispersions: str, seeds: list[int], sense_time_s: flo
         raise ValueError(f"seeds: {len(seeds)} for a vector environment of {n} lanes")
     env.reset(seed=[int(s) for s in seeds])
     # the policy picks at the first control step at or after sense_time_s: the record it then holds
-    n_steps = int(math.ceil(sense_time_s / env.cfg.ctrl_dt_s - 1e-9))
+    return fly_held(env, int(math.ceil(sense_time_s / env.cfg.ctrl_dt_s - 1e-9)), keys)
+
+
+def fly_held(env, n_steps: int, keys) -> np.ndarray:
+    """Step every lane of the vector environment ``env`` (already reset) ``n_steps`` control steps
+    with the reel held and record ``keys`` of its measurements after each: shape (lanes, n_steps,
+    keys), NaN after a lane's episode ended (it is not reset)."""
+    from tether_env.envs.core import lanes_measurements
+
+    n = env.num_envs
+    env.clear_autoreset()
     H = np.full((n, n_steps, len(keys)), np.nan)
     hold = np.zeros((n, 1), np.float32)
     alive = np.ones(n, dtype=bool)
     for k in range(n_steps):
         _, _, term, trunc, _ = env.step(hold)
         env.clear_autoreset()
-        for i in np.flatnonzero(alive):
-            m = measurements(env.batch, int(i))
+        lanes = np.flatnonzero(alive)
+        for i, m in zip(lanes, lanes_measurements(env.batch, lanes), strict=True):
             H[i, k] = [m[key] for key in keys]
         alive &= ~(np.asarray(term) | np.asarray(trunc))
         if not alive.any():
