@@ -57,6 +57,8 @@ def parse(raw, where: str = "curriculum") -> list[tuple[int, dict[str, float]]] 
             if isinstance(wt, bool) or not isinstance(wt, (int, float)) or not (math.isfinite(wt) and wt > 0):
                 raise ValueError(f"{w}.tiers.{name}: {wt!r} must be a finite number > 0")
         total = float(sum(tiers.values()))
+        if not math.isfinite(total):
+            raise ValueError(f"{w}.tiers: the weights {tiers!r} overflow; give them as shares (e.g. 1 and 3)")
         stages.append((t, {name: float(wt) / total for name, wt in tiers.items()}))
     return stages
 

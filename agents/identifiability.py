@@ -358,7 +358,9 @@ def main(argv=None) -> int:
     for lv in args.levels:
         if not (math.isfinite(lv) and lv > 0):
             ap.error(f"--levels: {lv} must be > 0 (x the flight-like sigmas)")
-    # the ceiling files are checked before the study flies (a bad one would waste it)
+    # the output folder and the ceiling files are checked before the study flies (else it is lost)
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        ap.error(f"--out: {args.out} is a file, not a folder")
     files = []
     for flag, given, suffix in (("--ceiling", args.ceiling, ""), ("--held-ceiling", args.held_ceiling, "-held150")):
         if given == "none":

@@ -33,6 +33,7 @@ def test_stages_parse_and_pick_by_timestep():
     ([{"from_step": 0, "tiers": {"mars": 1}}], "not a dispersion set"),
     ([{"from_step": 0, "tiers": {"nominal": 0}}], "must be a finite number > 0"),
     ([{"from_step": 0}], "exactly the keys"),
+    ([{"from_step": 0, "tiers": {"nominal": 1e308, "gram": 1e308}}], "overflow"),
     ([{"from_step": -1, "tiers": {"nominal": 1}}], "integer >= 0"),
 ])
 def test_bad_stages_are_refused_by_name(raw, match):

@@ -127,6 +127,10 @@ def test_the_prior_is_the_chosen_sets_and_the_cli_checks_its_ceilings_first(tmp_
         ident.main(["--seeds", "1", "--ceiling", str(tmp_path / "missing.json"), "--out", str(tmp_path / "a")])
     assert exc.value.code == 2 and "no such file" in capsys.readouterr().err
     assert not (tmp_path / "a").exists()
+    (tmp_path / "f").write_text("")
+    with pytest.raises(SystemExit) as exc:
+        ident.main(["--seeds", "1", "--out", str(tmp_path / "f")])
+    assert exc.value.code == 2 and "is a file" in capsys.readouterr().err
     # hard has no held-ceiling file: the study runs and skips the list
     assert ident.main(["--dispersions", "hard", "--seeds", "1", "--levels", "1", "--no-progress",
                        "--out", str(tmp_path / "b")]) == 0
