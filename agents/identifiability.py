@@ -39,6 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .npc_select import from_z  # the fit's mapping from prior sigmas to file units; to_z is its inverse
+
 #: the record times (s) the bound is reported at
 TIMES_S = (10, 25, 50, 75, 100, 125, 150)
 
@@ -63,7 +65,7 @@ def prior_table(scenario, keys, dispersions: str = "nominal") -> list[tuple[str,
 
 def to_z(prior, values: dict) -> np.ndarray:
     """The draw ``values`` (file units) in prior sigmas per key of ``prior`` (a uniform width w has
-    sigma w / sqrt 3); the inverse of :func:`from_z` inside the keys' bounds."""
+    sigma w / sqrt 3); the inverse of :func:`agents.npc_select.from_z` inside the keys' bounds."""
     z = []
     for key, kind, base, w in prior:
         v = float(values[key])
@@ -76,27 +78,6 @@ def to_z(prior, values: dict) -> np.ndarray:
         else:  # uniform_abs
             z.append((v - base) / (w / math.sqrt(3.0)))
     return np.array(z)
-
-
-def from_z(prior, z) -> dict:
-    """File-unit overrides of the draw ``z`` (prior sigmas per key), clipped to the keys' allowed
-    ranges as the dispersion draw clips them (agents.npc_select's fit flies it too)."""
-    from tether_env import dispersions as disp
-
-    out = {}
-    for (key, kind, base, w), zi in zip(prior, z, strict=True):
-        zi = float(zi)
-        if kind == "lognormal":
-            v = base * math.exp(w * zi)
-        elif kind == "normal_abs":
-            v = base + w * zi
-        elif kind == "normal_rel":
-            v = base * (1.0 + w * zi)
-        else:  # uniform_abs
-            v = base + w / math.sqrt(3.0) * zi
-        lo, hi = disp._BOUNDS.get(key, (-math.inf, math.inf))
-        out[key] = float(min(max(v, lo), hi))
-    return out
 
 
 def seed_draws(scenario: str, dispersions: str, seeds: list[int]) -> list[dict]:

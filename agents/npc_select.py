@@ -67,6 +67,27 @@ IDENTIFY_KEYS = ("atmosphere.density_scale", "approach.initial_radius_km", "teth
 MEASUREMENT_SIGMAS = {"specific_energy_J_kg": 0.05, "probe_altitude_m": 1.0, "tension_reel_N": 0.5,
                       "temperature_max_K": 0.05, "cm_radius_m": 1.0, "radial_velocity_m_s": 0.01}
 
+
+def from_z(prior, z) -> dict:
+    """File-unit overrides of the draw ``z`` (prior sigmas per key; a uniform width w has sigma
+    w / sqrt 3), clipped to the keys' allowed
+    ranges as the dispersion draw clips them (``prior``: agents.identifiability.prior_table's rows)."""
+    out = {}
+    for (key, kind, base, w), zi in zip(prior, z, strict=True):
+        zi = float(zi)
+        if kind == "lognormal":
+            v = base * math.exp(w * zi)
+        elif kind == "normal_abs":
+            v = base + w * zi
+        elif kind == "normal_rel":
+            v = base * (1.0 + w * zi)
+        else:  # uniform_abs
+            v = base + w / math.sqrt(3.0) * zi
+        lo, hi = disp._BOUNDS.get(key, (-math.inf, math.inf))
+        out[key] = float(min(max(v, lo), hi))
+    return out
+
+
 _ENVS: dict = {}  # per process: (scenario fingerprint, lanes) -> vector env (built once, reused)
 
 
@@ -182,8 +203,6 @@ class IdentifySelect(HoldThenPick):
     def values(self, z) -> dict:
         """File-unit overrides of the draw ``z`` (prior sigmas per key; a uniform width w has sigma
         w / sqrt 3), clipped to the keys' allowed ranges as the dispersion draw clips them."""
-        from .identifiability import from_z
-
         return from_z(self._prior, z)
 
     def _histories(self, zs: list, lanes: int | None = None) -> np.ndarray:
