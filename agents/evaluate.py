@@ -2,7 +2,7 @@
 
     python -m agents.evaluate --policy passive open-loop-optimized npc ppo:agents/pretrained/ppo_rate_lumped \\
         --scenario control_benchmark --dispersions nominal --episodes 200 [--model lumped] [--ctrl-dt 1]
-        [--workers N] [--per-episode] [--json] [--out DIR]
+        [--workers N] [--per-episode] [--sensor-noise flight [--sensor-noise-level X]] [--json] [--out DIR]
 
 Episode k flies seed ``EVAL_SEED_BASE + k`` (:data:`tether_env.envs.EVAL_SEEDS` first, continued past
 its 100 entries), the same for every policy, so the comparison is paired.
@@ -60,6 +60,11 @@ seed order, so the table is identical for any number of workers and either path 
   tell a thin atmosphere from a thick one, so no policy that reads its measurements can be expected
   to reach them; the held ceiling is the bound for a policy that waits for the atmosphere to show
   (its row's *share of ceiling*: how much of the ceiling waiting keeps).
+
+``--sensor-noise flight`` flies every policy with the flight-like sensor noise on what it reads
+(:mod:`tether_env.envs.sensors`; ``--sensor-noise-level`` scales the sigmas): the verdicts still
+read the truth, so the rows say how a policy does when its measurements are a spacecraft's. The
+ceiling rows are unchanged by it (their schedules are open loop, flown with the draw known).
 
 ``--json`` prints the summary (and per-episode rows) as JSON instead; ``--out DIR`` writes
 ``results.json``, ``table.md`` and the plots ``distributions.png`` and ``trajectories.png``.
@@ -197,10 +202,21 @@ def episode_row(policy_name: str, seed: int, r: dict, scenario, wall_s: float) -
             "return": float(r["return"]), "wall_s": wall_s}
 
 
+def sensor_kwargs(sensors) -> dict:
+    """The environment arguments of ``sensors``: None (exact measurements) or a pair
+    (``sensor_noise``, ``sensor_noise_level``) (:mod:`tether_env.envs.sensors`)."""
+    if sensors is None:
+        return {}
+    noise, level = sensors
+    return {"sensor_noise": noise, "sensor_noise_level": level}
+
+
 def _worker(task: tuple, policy=None) -> list[dict]:
     """Fly ``policy`` on ``seeds`` one episode at a time (one process; env and policy cached per
-    process; ``policy``: an already built one to fly instead, with its own environment)."""
-    policy_name, seeds, scenario, dispersions, model, ctrl_dt, record = task
+    process; ``policy``: an already built one to fly instead, with its own environment). ``task``:
+    (policy name, seeds, scenario, dispersions, model, ctrl_dt, record[, sensors])."""
+    policy_name, seeds, scenario, dispersions, model, ctrl_dt, record, *rest = task
+    sensors = rest[0] if rest else None
     from tether_env.envs.aerocapture import TetherAerocaptureEnv
     from tether_env.envs.rollout import run_episode
 
@@ -208,9 +224,9 @@ def _worker(task: tuple, policy=None) -> list[dict]:
 
     def env_for(pol):
         return TetherAerocaptureEnv(scenario=scenario, model=model, action_mode=pol.mode, ctrl_dt_s=ctrl_dt,
-                                    dispersions=dispersions)
+                                    dispersions=dispersions, **sensor_kwargs(sensors))
 
-    key = (policy_name, scenario, dispersions, model, ctrl_dt)
+    key = (policy_name, scenario, dispersions, model, ctrl_dt, repr(sensors))
     if policy is not None:
         pol, env = policy, env_for(policy)
     else:
@@ -230,7 +246,7 @@ def _worker(task: tuple, policy=None) -> list[dict]:
 
 
 def fly_batched(policy_name: str, policy, seeds: list[int], scenario, dispersions: str, model: str,
-                ctrl_dt: float | None, max_lanes: int = MAX_LANES) -> list[dict]:
+                ctrl_dt: float | None, max_lanes: int = MAX_LANES, sensors=None) -> list[dict]:
     """The rows of ``policy`` (built from ``policy_name``, batchable) on ``seeds``, flown as lanes of
     the vector environment (:func:`~tether_env.envs.rollout.run_episodes`, at most ``max_lanes`` at a
     time): the rows :func:`_worker` gives, but ``wall_s``, a batch's wall time over its lanes."""
@@ -246,7 +262,7 @@ def fly_batched(policy_name: str, policy, seeds: list[int], scenario, dispersion
         if len(chunk) not in envs:
             envs[len(chunk)] = TetherAerocaptureVectorEnv(num_envs=len(chunk), scenario=scenario, model=model,
                                                           action_mode=policy.mode, ctrl_dt_s=ctrl_dt,
-                                                          dispersions=dispersions)
+                                                          dispersions=dispersions, **sensor_kwargs(sensors))
         venv = envs[len(chunk)]
         t0 = time.perf_counter()
         res = run_episodes(venv, policy, chunk)
@@ -257,16 +273,16 @@ def fly_batched(policy_name: str, policy, seeds: list[int], scenario, dispersion
 
 def _chunk_worker(task: tuple) -> dict[str, list[dict]]:
     """:func:`fly_chunk` on a task tuple, in a pool worker or in this process."""
-    names, seeds, scenario, dispersions, model, ctrl_dt, record = task
-    return fly_chunk(names, seeds, scenario, dispersions, model, ctrl_dt, record)
+    names, seeds, scenario, dispersions, model, ctrl_dt, record, *rest = task
+    return fly_chunk(names, seeds, scenario, dispersions, model, ctrl_dt, record, sensors=rest[0] if rest else None)
 
 
 def fly_chunk(names: list[str], seeds: list[int], scenario, dispersions: str, model: str, ctrl_dt: float | None,
-              record: int = 0, policies: dict | None = None) -> dict[str, list[dict]]:
+              record: int = 0, policies: dict | None = None, sensors=None) -> dict[str, list[dict]]:
     """The rows of every policy of ``names`` on ``seeds``: the batchable ones together on shared
     lanes (:func:`fly_shared`), the others one episode at a time (:func:`_worker`'s rows). The first
     ``record`` seeds' rows carry their ``"trajectory"``. ``policies``: already built ones by name
-    (default: built here, once per worker process)."""
+    (default: built here, once per worker process). ``sensors``: :func:`sensor_kwargs`'s."""
     from .registry import make_policy
 
     built = {}
@@ -278,16 +294,17 @@ def fly_chunk(names: list[str], seeds: list[int], scenario, dispersions: str, mo
                 _CACHE[key] = make_policy(p)
             built[p] = _CACHE[key]
     shared = [p for p in names if built[p].batchable]
-    rows = fly_shared(shared, seeds, scenario, dispersions, model, ctrl_dt, record, policies=built) if shared else {}
+    rows = fly_shared(shared, seeds, scenario, dispersions, model, ctrl_dt, record, policies=built,
+                      sensors=sensors) if shared else {}
     for p in names:  # the others one episode at a time, the recorded seeds first
         if p not in shared:
-            rows[p] = (_worker((p, seeds[:record], scenario, dispersions, model, ctrl_dt, True), built[p])
-                       + _worker((p, seeds[record:], scenario, dispersions, model, ctrl_dt, False), built[p]))
+            rows[p] = (_worker((p, seeds[:record], scenario, dispersions, model, ctrl_dt, True, sensors), built[p])
+                       + _worker((p, seeds[record:], scenario, dispersions, model, ctrl_dt, False, sensors), built[p]))
     return {p: rows[p] for p in names}
 
 
 def fly_shared(names: list[str], seeds: list[int], scenario, dispersions: str, model: str, ctrl_dt: float | None,
-               record: int = 0, policies: dict | None = None) -> dict[str, list[dict]]:
+               record: int = 0, policies: dict | None = None, sensors=None) -> dict[str, list[dict]]:
     """The rows of the batchable policies ``names`` on ``seeds``: all of them flown as the lanes of
     one vector environment per action mode, each seed's policies sharing one lane for as long as
     they command the same (:func:`~tether_env.envs.rollout.run_shared`): the rows :func:`_worker`
@@ -305,7 +322,8 @@ def fly_shared(names: list[str], seeds: list[int], scenario, dispersions: str, m
     for mode in dict.fromkeys(built[p].mode for p in names):  # one vector environment per action mode
         group = [p for p in names if built[p].mode == mode]
         venv = TetherAerocaptureVectorEnv(num_envs=len(group) * len(seeds), scenario=scenario, model=model,
-                                          action_mode=mode, ctrl_dt_s=ctrl_dt, dispersions=dispersions)
+                                          action_mode=mode, ctrl_dt_s=ctrl_dt, dispersions=dispersions,
+                                          **sensor_kwargs(sensors))
         t0 = time.perf_counter()
         res = run_shared(venv, [built[p] for p in group], seeds, record=record)
         wall = (time.perf_counter() - t0) / (len(group) * len(seeds))
@@ -417,15 +435,18 @@ def table(summaries: dict[str, dict], target_km: float | None) -> str:
 def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersions: str = "nominal",
              episodes: int = 100, model: str = "lumped", ctrl_dt: float | None = None, workers: int | None = None,
              record: bool = False, ceiling: str | Path | None = "auto", per_episode: bool = False,
-             held_ceiling: str | Path | None = "auto") -> dict:
+             held_ceiling: str | Path | None = "auto", sensor_noise=None, sensor_noise_level: float = 1.0) -> dict:
     """Run every policy on the same seeds; returns {"summaries", "rows", "seeds", ...}. ``ceiling``:
     a per-seed ceiling file, "auto" (the committed file of this tier, if there is one) or None.
     ``held_ceiling``: the same for the held ceiling (:func:`held_ceiling_file`; the best with the draw
     known when the reel holds until the pass shows the density): a second ceiling row and, per
     policy, ``held_ceiling_share`` (the table's *share of held ceiling*).
     ``per_episode``: fly every policy one episode at a time in the process pool, the batchable ones
-    too (module docstring; the rows are the same either way, but for ``wall_s``)."""
+    too (module docstring; the rows are the same either way, but for ``wall_s``).
+    ``sensor_noise``, ``sensor_noise_level``: the environment's (:mod:`tether_env.envs.sensors`;
+    None: exact measurements), recorded in the result's ``sensor_noise``."""
     from tether_env.envs.core import build_config
+    from tether_env.envs.sensors import resolve as resolve_sensors
 
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes: {episodes!r} must be an integer >= 1")
@@ -436,6 +457,8 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
     dup = sorted({p for p in policies if policies.count(p) > 1})
     if dup:
         raise ValueError(f"policies: {', '.join(dup)} named more than once")
+    sensor_model = resolve_sensors(sensor_noise, sensor_noise_level)  # ValueError before any episode
+    sensors = None if sensor_model is None else (sensor_noise, float(sensor_noise_level))
     seeds = eval_seeds(episodes)
     workers = workers or os.cpu_count() or 1
     n_rec = N_TRAJECTORIES if record else 0
@@ -447,13 +470,13 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
         per_chunk = max(1, MAX_SHARED_LANES // len(policies))  # seeds a chunk may hold
         n_chunks = min(len(seeds), max(workers, math.ceil(len(seeds) / per_chunk)))
         tasks = [(list(policies), seeds[i::n_chunks], scenario, dispersions, model, ctrl_dt,
-                  sum(1 for s in seeds[i::n_chunks] if s in seeds[:n_rec])) for i in range(n_chunks)]
+                  sum(1 for s in seeds[i::n_chunks] if s in seeds[:n_rec]), sensors) for i in range(n_chunks)]
         run = _chunk_worker
     else:  # every policy one episode at a time, the trajectories as separate episodes
         n_chunks = max(1, min(len(seeds), 4 * workers))
         chunks = [seeds[i::n_chunks] for i in range(n_chunks)]
-        tasks = [(p, c, scenario, dispersions, model, ctrl_dt, False) for p in policies for c in chunks]
-        tasks += [(p, seeds[:n_rec], scenario, dispersions, model, ctrl_dt, True) for p in policies if n_rec]
+        tasks = [(p, c, scenario, dispersions, model, ctrl_dt, False, sensors) for p in policies for c in chunks]
+        tasks += [(p, seeds[:n_rec], scenario, dispersions, model, ctrl_dt, True, sensors) for p in policies if n_rec]
         run = _worker
     if workers == 1 or len(tasks) == 1:  # in this process, with policies built afresh for this call
         from .registry import make_policy
@@ -462,7 +485,7 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
         if per_episode:
             results = [_worker(t, built[t[0]]) for t in tasks]
         else:
-            results = [fly_chunk(*t, policies=built) for t in tasks]
+            results = [fly_chunk(*t[:-1], policies=built, sensors=t[-1]) for t in tasks]
     else:
         import multiprocessing as mp
 
@@ -474,7 +497,7 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
     trajectories: dict[str, list] = {p: [] for p in policies}
     if per_episode:  # a task: one policy's episodes, recorded or not
         for task, res in zip(tasks, results, strict=True):
-            (trajectories if task[-1] else rows)[task[0]].extend(res)
+            (trajectories if task[6] else rows)[task[0]].extend(res)
     else:  # a task: every policy's rows on a chunk, the recorded seeds' with their trajectories
         for res in results:
             for p, rs in res.items():
@@ -533,6 +556,7 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark", dispersio
             ceiling_rows[f"ceiling, reel held to {hold:g} s"] = row
     summaries = {**ceiling_rows, **summaries}
     return {"scenario": scenario, "dispersions": dispersions, "model": model, "ctrl_dt_s": ctrl_dt,
+            "sensor_noise": None if sensor_model is None else sensor_model.to_dict(),
             "seeds": [seeds[0], seeds[-1]], "episodes": len(seeds), "workers": workers, "wall_s": wall,
             "target_apoapsis_km": target_km, "ceiling_file": ceiling_path, "held_ceiling_file": held_path,
             "summaries": summaries, "rows": rows,
@@ -608,13 +632,27 @@ def main(argv=None) -> int:
     ap.add_argument("--held-ceiling", default="auto",
                     help="per-seed held ceiling file (agents.ceiling --hold-until-s; default: configs/ceiling/"
                          "<scenario>-<dispersions>-<model>-held150.json if it exists; 'none': no such row)")
+    ap.add_argument("--sensor-noise", default="none", choices=("none", "flight"),
+                    help="noise on what the policies read (tether_env.envs.sensors; 'flight': the flight-like "
+                         "one-sigmas); the verdicts read the truth")
+    ap.add_argument("--sensor-noise-level", type=float, default=None,
+                    help="multiplier of the sensor sigmas, >= 0 (with --sensor-noise flight; default 1)")
     ap.add_argument("--json", action="store_true", help="print JSON instead of the table")
     ap.add_argument("--out", default=None, help="directory for results.json, table.md and plots")
     args = ap.parse_args(argv)
+    if args.sensor_noise_level is not None and args.sensor_noise == "none":
+        ap.error("--sensor-noise-level: given without --sensor-noise flight")
+    level = 1.0 if args.sensor_noise_level is None else args.sensor_noise_level
     dup = sorted({p for p in args.policy if args.policy.count(p) > 1})
     if dup:
         ap.error(f"--policy: {', '.join(dup)} given more than once (each policy is evaluated once)")
     try:  # usage errors before any episode: exit 2 with a message
+        from tether_env.envs.sensors import resolve as resolve_sensors
+
+        try:
+            resolve_sensors(None if args.sensor_noise == "none" else args.sensor_noise, level)
+        except ValueError as exc:
+            raise ValueError(f"--sensor-noise-level: {exc}") from None
         for p in args.policy:
             check_policy_spec(p)
         if args.out:
@@ -633,7 +671,9 @@ def main(argv=None) -> int:
         res = evaluate(args.policy, args.scenario, args.dispersions, args.episodes, args.model, args.ctrl_dt,
                        args.workers, record=args.out is not None,
                        ceiling=None if args.ceiling == "none" else args.ceiling, per_episode=args.per_episode,
-                       held_ceiling=None if args.held_ceiling == "none" else args.held_ceiling)
+                       held_ceiling=None if args.held_ceiling == "none" else args.held_ceiling,
+                       sensor_noise=None if args.sensor_noise == "none" else args.sensor_noise,
+                       sensor_noise_level=level)
     except ValueError as exc:  # an invalid scenario or environment argument
         print(f"{ap.prog}: error: {exc}", file=sys.stderr)
         return 2
@@ -641,6 +681,9 @@ def main(argv=None) -> int:
     header = (f"{res['scenario']}, {res['dispersions']} dispersions, {res['model']} model, seeds "
               f"{res['seeds'][0]}..{res['seeds'][1]} ({res['episodes']}), {res['workers']} workers, "
               f"{res['wall_s']:.0f} s wall")
+    if res["sensor_noise"] is not None:
+        sn = res["sensor_noise"]
+        header += f", sensor noise {sn['name']} x {sn['level']:g}"
     if args.json:
         print(dumps_json({k: v for k, v in res.items() if k != "trajectories"}, indent=1))
     else:

@@ -227,6 +227,11 @@ class TetherAerocaptureEnv(gym.Env):
     - ``model`` (set by the id: ``"lumped"`` / ``"dumbbell"``; also ``"rigid"``).
     - ``overrides`` (None): ``{"section.key": value}`` in the scenario file's units.
     - ``enforce_limits`` (True), ``shaping_gamma`` (1.0), ``reward_weights`` (None: the defaults above).
+    - ``sensor_noise`` (None: exact measurements): ``"flight"`` or a mapping of measurement key to
+      one-sigma (SI), and ``sensor_noise_level`` (1.0, a multiplier): white noise, seeded per
+      episode, on what a policy reads (the observation and :meth:`measurements`); the reward, the
+      costs, the limits, the termination and ``info``'s read-outs stay the truth
+      (:mod:`tether_env.envs.sensors`).
 
     Invalid values raise ``ValueError`` (:class:`~tether_env.scenario.ScenarioError` for the
     scenario), unknown keywords ``TypeError``. ``reset(options={"overrides": {...}})`` applies
@@ -258,11 +263,13 @@ class TetherAerocaptureEnv(gym.Env):
     def __init__(self, scenario="control_benchmark", action_mode: str = "rate", ctrl_dt_s: float | None = None,
                  dispersions: str = "none", observation: str = "measured", render_mode: str | None = None,
                  model: str = "lumped", overrides: dict | None = None, enforce_limits: bool = True,
-                 shaping_gamma: float = 1.0, reward_weights: dict | None = None):
+                 shaping_gamma: float = 1.0, reward_weights: dict | None = None, sensor_noise=None,
+                 sensor_noise_level: float = 1.0):
         self.cfg = build_config(scenario=scenario, model=model, action_mode=action_mode, ctrl_dt_s=ctrl_dt_s,
                                 dispersions=dispersions, observation=observation, overrides=overrides,
                                 enforce_limits=enforce_limits, shaping_gamma=shaping_gamma,
-                                reward_weights=reward_weights, render_mode=render_mode)
+                                reward_weights=reward_weights, render_mode=render_mode, sensor_noise=sensor_noise,
+                                sensor_noise_level=sensor_noise_level)
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.cfg.obs_dim,), np.float32)
@@ -327,7 +334,9 @@ class TetherAerocaptureEnv(gym.Env):
                 "action_mode": self.cfg.action_mode, "scenario": model.scenario,
                 "y": b.Y[0].copy(), "cmd": b.cmds[0].copy(), "lane": lane,
                 "dispersion": dict(b.dispersion[0]), "last_info": copy.deepcopy(self._last_info),
-                "rng": copy.deepcopy(self.np_random.bit_generator.state)}
+                "rng": copy.deepcopy(self.np_random.bit_generator.state),
+                # with sensor noise: the sensed row and the episode's noise (None without)
+                "sensing": None if b.sensors is None else {"S": b.S[0].copy(), "noise": b._noise[0].copy()}}
 
     def set_state(self, state: dict) -> None:
         """Restore a :meth:`get_state` snapshot. The whole snapshot is checked first (its model,
@@ -388,6 +397,16 @@ class TetherAerocaptureEnv(gym.Env):
         if not isinstance(rng_state, dict) or rng_state.get("bit_generator") != \
                 self.np_random.bit_generator.state["bit_generator"]:
             raise ValueError("set_state: 'rng' is not the state of this environment's bit generator")
+        sensing = state.get("sensing")
+        if b.sensors is not None:
+            if not isinstance(sensing, dict) or not isinstance(sensing.get("noise"), np.ndarray) \
+                    or sensing["noise"].ndim != 2 or sensing["noise"].shape[1] != b.sensors.columns.shape[0]:
+                raise ValueError("set_state: this environment has sensor noise and the snapshot has none of its "
+                                 "kind ('sensing'): a snapshot of an environment with other sensor_noise?")
+            array("sensing['S']", sensing.get("S"), b.S[0].shape)
+        elif sensing is not None:
+            raise ValueError("set_state: the snapshot has sensor noise ('sensing'), this environment has none "
+                             "(sensor_noise=None)")
         model = b.models[0]
         if model is None or model.scenario is not scn:
             model = make_model(scn)
@@ -403,6 +422,9 @@ class TetherAerocaptureEnv(gym.Env):
         for name in _LANE_FIELDS:
             getattr(b, name)[0] = copy.deepcopy(lane[name])
         b.dispersion[0] = dict(state["dispersion"])
+        if b.sensors is not None:
+            b.S[0] = sensing["S"]
+            b._noise[0] = sensing["noise"].copy()
         self._last_info = copy.deepcopy(state["last_info"])
         self.np_random.bit_generator.state = copy.deepcopy(rng_state)
 

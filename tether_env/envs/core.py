@@ -26,6 +26,8 @@ import numpy as np
 from tether_env import dispersions as disp
 from tether_env import outcomes
 from tether_env.envs import kernels as K
+from tether_env.envs.sensors import SensorModel
+from tether_env.envs.sensors import resolve as resolve_sensors
 from tether_env.physics import deployer as dep
 from tether_env.physics import registry
 from tether_env.physics.measure import POLICY_COLUMNS, measure_python
@@ -151,6 +153,8 @@ class EnvConfig:
     obs_names: tuple = ()
     #: the same limits as one object (those of the base scenario; an episode's are Batch.limits[i])
     limits: EpisodeLimits | None = None
+    #: the sensor noise on what a policy reads (tether_env.envs.sensors); None: exact measurements
+    sensors: SensorModel | None = None
 
     @property
     def obs_dim(self) -> int:
@@ -214,8 +218,10 @@ FIXED_AT_MAKE = ("model.kind", "integrator.method", "integrator.dt_s", "integrat
 def build_config(scenario="control_benchmark", model: str = "lumped", action_mode: str = "rate",
                  ctrl_dt_s: float | None = None, dispersions: str = "none", observation: str = "measured",
                  overrides: dict | None = None, enforce_limits: bool = True, shaping_gamma: float = 1.0,
-                 reward_weights: dict | None = None, render_mode: str | None = None) -> EnvConfig:
+                 reward_weights: dict | None = None, render_mode: str | None = None, sensor_noise=None,
+                 sensor_noise_level: float = 1.0) -> EnvConfig:
     """Validate the environment's arguments; ValueError (ScenarioError for the scenario) if invalid."""
+    sensors = resolve_sensors(sensor_noise, sensor_noise_level)
     model = _choice("model", model, MODEL_KINDS)
     action_mode = _choice("action_mode", action_mode, ACTION_MODES)
     dispersions = _choice("dispersions", dispersions, tuple(disp.names()))
@@ -265,7 +271,7 @@ def build_config(scenario="control_benchmark", model: str = "lumped", action_mod
         tension_limit_N=lim.tension_limit_N, melting_K=lim.melting_K, temperature_limit_K=lim.temperature_limit_K,
         slack_N=lim.slack_N, soi_m=lim.soi_m, target_apoapsis_m=lim.target_apoapsis_m,
         apoapsis_band_m=lim.apoapsis_band_m, command_range=lim.command_range, scales=lim.scales,
-        obs_names=tuple(names), limits=lim)
+        obs_names=tuple(names), limits=lim, sensors=sensors)
 
 
 def dispersion_zscores(scenario: Scenario, values: dict) -> np.ndarray:
@@ -377,6 +383,12 @@ class Batch:
         ns = cfg.base_model.initial_state().shape[0]
         self.Y = np.zeros((n, ns))
         self.M = np.zeros((n, K.N_MEAS))
+        #: what a policy reads (the observation, measurements()): the rows M with the sensor noise
+        #: (tether_env.envs.sensors); M itself, the same array, when cfg.sensors is None
+        self.sensors = cfg.sensors
+        self.S = self.M if self.sensors is None else np.zeros((n, K.N_MEAS))
+        self._noise: list = [None] * n  # per lane: its episode's noise (SensorModel.draw), or None
+        self._mu = np.zeros(n)  # per lane: the planet's mu (the sensed eccentricity)
         self._M_new = np.zeros((n, K.N_MEAS))
         self.k = np.zeros(n, dtype=np.int64)
         self.passed = np.zeros(n, dtype=bool)
@@ -421,6 +433,7 @@ class Batch:
         """Put ``model`` on lane ``i`` (its limits, initial state, kernels and lane arguments)."""
         self._set_limits(i, model)
         self.models[i] = model
+        self._mu[i] = float(getattr(model, "mu", math.nan))
         self._y0[i] = model.initial_state()
         kern = model.kernels
         self._kernels[i] = kern
@@ -433,7 +446,7 @@ class Batch:
 
     #: the per-lane arrays of a Batch (row i: lane i), all that :meth:`copy_lane` copies besides
     #: the model and the per-lane lists
-    LANE_ARRAYS = ("Y", "M", "k", "passed", "t_exit", "done", "outcome", "phi", "obs", "command", "cmds", "r_start",
+    LANE_ARRAYS = ("Y", "M", "S", "_mu", "k", "passed", "t_exit", "done", "outcome", "phi", "obs", "command", "cmds", "r_start",
                    "eps0", "eps_goal", "eps_scale", "t_ref", "zscores", "_lane_prm", "_lane_obs_scale", "_custom",
                    "cmd_lo", "cmd_hi")
 
@@ -459,6 +472,7 @@ class Batch:
             arr[dst] = arr[src]
         self.limits[dst] = self.limits[src]
         self.dispersion[dst] = dict(self.dispersion[src])
+        self._noise[dst] = self._noise[src]  # read only: the continuation reads the same sensors
         self.models[dst] = clone
         self._y0[dst] = self._y0[src]
         kern = self._kernels[src]
@@ -570,6 +584,10 @@ class Batch:
                                   self._prm[K.P_W_SHAPING], lim.target_apoapsis_m is not None)
         K.observe_row(self.obs[i], self.M[i], 0.0, self.t_ref[i], self.zscores[i], self._obs_cols, self._obs_off,
                       self._lane_obs_scale[i], OBS_BOUND)
+        if self.sensors is not None:  # the episode's noise, from its own generator (seeded by the episode's)
+            noise_rng = np.random.default_rng(int(rng.integers(2**63)))
+            self._noise[i] = self.sensors.draw(noise_rng, lim.max_steps)
+            self._sense(np.array([i], dtype=np.int64))
         info = {"outcome": None, "t_s": 0.0, "dispersion": dict(self.dispersion[i]), "scenario": scn.name}
         info.update(self._readouts(self.M[i]))
         return info
@@ -666,6 +684,7 @@ class Batch:
                     prm, scale = ((self._lane_prm[lane], self._lane_obs_scale[lane]) if custom[pos[0]]
                                   else (self._prm, self._obs_scale))
                     self._post_call(idx[pos], ok[pos], prm, scale, out, pos)
+        self._sense(idx)
         out.update(obs=self.obs[idx], outcome=self.outcome[idx], t_s=self.k[idx] * self.cfg.ctrl_dt_s,
                    command=self.command[idx], action_clipped=clipped, M=self.M[idx])
         for j, name in enumerate(REWARD_TERMS):
@@ -694,6 +713,18 @@ class Batch:
             for key in ("reward", "cost", "terminated", "truncated", "success"):
                 out[key][pos] = sub[key]
 
+    def _sense(self, idx) -> None:
+        """The sensed rows ``S`` and the observation of lanes ``idx`` at their current step, with
+        each lane's episode noise (nothing without sensor noise: ``S`` is ``M``, and post_lanes has
+        written the observation)."""
+        if self.sensors is None or len(idx) == 0:
+            return
+        idx = np.asarray(idx, dtype=np.int64)
+        noise = np.stack([self._noise[i][min(int(self.k[i]), self._noise[i].shape[0] - 1)] for i in idx])
+        K.sense_lanes(self.S, self.M, idx, noise, self.sensors.columns, self._mu)
+        K.observe_lanes(self.obs, self.S, idx, self.k, float(self.cfg.ctrl_dt_s), self.t_ref, self.zscores,
+                        self._obs_cols, self._obs_off, self._lane_obs_scale, OBS_BOUND)
+
     def _readouts(self, m_row) -> dict:
         out = {k: float(m_row[c]) for k, c in INFO_READOUTS}
         temp = float(m_row[K.M_TEMPERATURE_MAX])
@@ -716,8 +747,9 @@ class Batch:
 
 def measurements(batch: Batch, i: int) -> dict:
     """Lane ``i``'s measurements in SI, keyed as :data:`tether_env.policies.MEASUREMENTS`
-    (:data:`tether_env.physics.measure.POLICY_COLUMNS`)."""
-    m = batch.M[i]
+    (:data:`tether_env.physics.measure.POLICY_COLUMNS`): what a policy reads, with the sensor noise
+    when the environment has some (:mod:`tether_env.envs.sensors`)."""
+    m = batch.S[i]
     out = {"t_s": float(batch.k[i] * batch.cfg.ctrl_dt_s)}
     out.update((key, float(m[col])) for key, col in POLICY_COLUMNS)
     return out
@@ -732,7 +764,7 @@ def lanes_measurements(batch: Batch, lanes) -> list[dict]:
     ~4x faster for many lanes)."""
     lanes = np.asarray(lanes, dtype=np.int64)
     t = (batch.k[lanes] * batch.cfg.ctrl_dt_s).tolist()
-    rows = batch.M[np.ix_(lanes, _POLICY_COLS)].tolist()
+    rows = batch.S[np.ix_(lanes, _POLICY_COLS)].tolist()
     return [{"t_s": ti, **dict(zip(_POLICY_KEYS, row, strict=True))} for ti, row in zip(t, rows, strict=True)]
 
 

@@ -234,3 +234,37 @@ def post_lanes(idx, ok, m_new, M, k, passed, t_exit, phi, done, outcome, obs, r_
         done[i] = term or trunc
         outcome[i] = code
         observe_row(obs[i], m, t, t_ref[i], zscores[i], obs_cols, obs_off, obs_scale, prm[P_OBS_BOUND])
+
+
+@njit(cache=True)
+def sense_lanes(S, M, idx, noise, cols, mu):
+    """The sensed rows (:mod:`tether_env.envs.sensors`) of lanes ``idx``: ``S[i]`` is ``M[i]`` with
+    ``noise[j]`` (the lane's noise at its step, SI) added at the measurement columns ``cols``; the
+    centre-of-mass altitude carries the radius's error, and the eccentricity is re-derived from the
+    sensed energy with the true angular momentum, e^2 = 1 + 2 eps h^2 / mu^2 with h^2 / mu = p, the
+    semi-latus rectum r_p (1 + e) (one orbit, one error)."""
+    nm = M.shape[1]
+    for j in range(idx.shape[0]):
+        i = idx[j]
+        for c in range(nm):
+            S[i, c] = M[i, c]
+        for q in range(cols.shape[0]):
+            S[i, cols[q]] += noise[j, q]
+        d_r = S[i, M_RADIUS] - M[i, M_RADIUS]
+        if d_r != 0.0:
+            S[i, M_ALTITUDE] = M[i, M_ALTITUDE] + d_r
+        d_eps = S[i, M_ENERGY] - M[i, M_ENERGY]
+        if d_eps != 0.0:
+            e = M[i, M_ECCENTRICITY]
+            p = M[i, M_PERIAPSIS] * (1.0 + e)
+            e2 = e * e + 2.0 * d_eps * p / mu[i]
+            S[i, M_ECCENTRICITY] = math.sqrt(e2) if e2 > 0.0 else 0.0
+
+
+@njit(cache=True)
+def observe_lanes(obs, S, idx, k, dt, t_ref, zscores, obs_cols, obs_off, lane_obs_scale, bound):
+    """:func:`observe_row` of lanes ``idx`` from the rows ``S`` (the sensed rows), each lane with its
+    own observation scales."""
+    for j in range(idx.shape[0]):
+        i = idx[j]
+        observe_row(obs[i], S[i], k[i] * dt, t_ref[i], zscores[i], obs_cols, obs_off, lane_obs_scale[i], bound)

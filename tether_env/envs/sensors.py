@@ -1,0 +1,112 @@
+"""Sensor noise: what the spacecraft's sensors add to the measurements a policy reads.
+
+The environment's measurement row is exact (float64 physics). A flight computer does not read it:
+it reads navigation, a load cell and a thermometer, each with its own error. Without noise an
+observation carries differences no sensor resolves (the energy the pass has taken by 50 s differs by
+0.0085 J/kg between density 0.9 and 1.1, against a flight-like 50 J/kg; README, The held ceiling),
+and a learner or an optimiser will use them. ``sensor_noise=`` (make and the vector environment)
+adds white Gaussian noise, drawn afresh at every control step and seeded per episode, to what a
+policy sees: the observation (:data:`tether_env.envs.core.MEASURED_OBS`) and the measurement dicts
+(:func:`tether_env.envs.core.measurements`, which the scripted and selecting policies read). The
+reward, the costs, the limits, the termination and ``info``'s readouts keep reading the truth: the
+benchmark judges the flight, not what the sensors said of it.
+
+What is noised, per measurement key (SI):
+
+* ``cm_radius_m``: navigation's position; ``cm_altitude_m`` carries the same error (one position);
+* ``radial_velocity_m_s``: navigation's velocity along the radius;
+* ``specific_energy_J_kg``: navigation's orbital energy; ``eccentricity`` is re-derived from the
+  sensed energy and the angular momentum, ``e^2 = 1 + 2 eps h^2 / mu^2`` (the same orbit, so the two
+  readouts carry one error, not two);
+* ``tension_reel_N``: the load cell at the deployer;
+* ``temperature_max_K``: the tether's hottest temperature;
+* ``probe_altitude_m``: the probe's navigation;
+* ``deployed_length_m``, ``reel_speed_m_s``: the reel's encoder, exact in ``"flight"`` (it resolves
+  millimetres), noisy if a mapping gives them a sigma.
+
+:data:`FLIGHT_SIGMAS` are the one-sigmas the noise studies use (``agents.select_noise``,
+``agents.identifiability``): energy 50 J/kg (~1 cm/s of velocity knowledge at 5 km/s), positions
+100 m, load cell 10 N, temperature 2 K, radial velocity 5 cm/s. White noise is the sensors' best case
+(no bias, no drift, no correlation between steps): a policy that fails with it fails in flight too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from tether_env.physics import measure as K
+
+#: the flight-like one-sigmas, SI, per measurement key (module docstring)
+FLIGHT_SIGMAS = {"specific_energy_J_kg": 50.0, "probe_altitude_m": 100.0, "tension_reel_N": 10.0,
+                 "temperature_max_K": 2.0, "cm_radius_m": 100.0, "radial_velocity_m_s": 0.05}
+
+#: the measurement keys a sensor model may give a sigma, and their measurement columns (cm_altitude_m
+#: and eccentricity follow cm_radius_m and specific_energy_J_kg: module docstring)
+NOISE_COLUMNS = {"cm_radius_m": K.M_RADIUS, "radial_velocity_m_s": K.M_RADIAL_VELOCITY,
+                 "specific_energy_J_kg": K.M_ENERGY, "tension_reel_N": K.M_TENSION_REEL,
+                 "temperature_max_K": K.M_TEMPERATURE_MAX, "probe_altitude_m": K.M_PROBE_ALTITUDE,
+                 "deployed_length_m": K.M_DEPLOYED_LENGTH, "reel_speed_m_s": K.M_REEL_SPEED}
+
+#: the named sensor models
+NAMED = {"flight": FLIGHT_SIGMAS}
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """Resolved sensor noise: the one-sigma (SI) of each noised measurement column."""
+
+    name: str  # "flight" or "custom"
+    level: float  # the multiplier the sigmas were scaled by
+    sigmas: dict  # measurement key -> one-sigma, SI, the level applied (keys with a zero sigma left out)
+    columns: np.ndarray  # int64, the measurement columns of ``sigmas``, in its order
+    scale: np.ndarray  # float64, their sigmas
+
+    def draw(self, rng: np.random.Generator, n_steps: int) -> np.ndarray:
+        """One episode's noise: ``(n_steps + 1, len(columns))``, row k added at control step k
+        (row 0 at the reset)."""
+        return rng.standard_normal((n_steps + 1, self.columns.shape[0])) * self.scale
+
+    def to_dict(self) -> dict:
+        """The JSON form (recorded with results)."""
+        return {"name": self.name, "level": self.level, "sigmas": dict(self.sigmas)}
+
+
+def resolve(sensor_noise, level=1.0) -> SensorModel | None:
+    """The sensor model of the environment arguments ``sensor_noise`` (None or "none": exact
+    measurements; "flight": :data:`FLIGHT_SIGMAS`; or a mapping of measurement key to one-sigma, SI)
+    and ``sensor_noise_level`` (a multiplier >= 0). None when nothing is noised (the environment is
+    then exactly as without the argument). ValueError naming the argument and the allowed values."""
+    if isinstance(level, bool) or not isinstance(level, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(float(level)) or level < 0:
+        raise ValueError(f"sensor_noise_level: {level!r} must be a finite number >= 0 (a multiplier of the sigmas)")
+    level = float(level)
+    if sensor_noise is None or (isinstance(sensor_noise, str) and sensor_noise == "none"):
+        if level != 1.0:
+            raise ValueError(f"sensor_noise_level: {level:g} given without sensor_noise (use 'flight' or a mapping)")
+        return None
+    if isinstance(sensor_noise, str):
+        if sensor_noise not in NAMED:
+            raise ValueError(f"sensor_noise: {sensor_noise!r} is not one of 'none', {', '.join(map(repr, NAMED))} "
+                             "or a mapping of measurement key to one-sigma (SI)")
+        name, base = sensor_noise, NAMED[sensor_noise]
+    elif isinstance(sensor_noise, dict):
+        name, base = "custom", {}
+        for key, sig in sensor_noise.items():
+            if key not in NOISE_COLUMNS:
+                raise ValueError(f"sensor_noise: unknown measurement {key!r}; noisable: {', '.join(NOISE_COLUMNS)}")
+            if isinstance(sig, bool) or not isinstance(sig, (int, float, np.integer, np.floating)) \
+                    or not math.isfinite(float(sig)) or sig < 0:
+                raise ValueError(f"sensor_noise[{key!r}]: {sig!r} must be a finite one-sigma >= 0 (SI)")
+            base[key] = float(sig)
+    else:
+        raise ValueError(f"sensor_noise: {sensor_noise!r} is not None, 'none', 'flight' or a mapping of "
+                         "measurement key to one-sigma (SI)")
+    sigmas = {k: s * level for k, s in base.items() if s * level > 0.0}
+    if not sigmas:
+        return None
+    cols = np.array([NOISE_COLUMNS[k] for k in sigmas], dtype=np.int64)
+    return SensorModel(name=name, level=level, sigmas=sigmas, columns=cols,
+                       scale=np.array(list(sigmas.values()), dtype=np.float64))
