@@ -29,11 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-#: a flight-like one-sigma per measurement, per sample (SI): the specific energy from ~1 cm/s of
-#: velocity knowledge at ~4.7 km/s, navigation positions to 100 m and radial velocity to 5 cm/s, a
-#: load cell to ~0.4 % of the 2.6 kN the tether carries at 150 s, a temperature reading to 2 K
-FLIGHT_SIGMAS = {"specific_energy_J_kg": 50.0, "probe_altitude_m": 100.0, "tension_reel_N": 10.0,
-                 "temperature_max_K": 2.0, "cm_radius_m": 100.0, "radial_velocity_m_s": 0.05}
+#: a flight-like one-sigma per measurement, per sample (SI): the environment's table
+#: (``sensor_noise="flight"``; the reasons for each value are in tether_env/envs/sensors.py)
+from tether_env.envs.sensors import FLIGHT_SIGMAS
+
 LEVELS = (0.0, 0.01, 0.03, 0.1, 0.3, 1.0)
 LIBRARY_MATRIX = Path("docs/benchmark/learned_select/library_bound_eval.json")
 

@@ -156,3 +156,9 @@ def test_a_snapshot_keeps_the_sensors():
 def test_bad_sensor_arguments_are_refused_by_name(kwargs, match):
     with pytest.raises(ValueError, match=match):
         build_config("control_benchmark_v1", model="dumbbell", **kwargs)
+
+
+def test_the_noisy_environment_passes_the_gymnasium_checker():
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(gym.make(ID, dispersions="nominal", sensor_noise="flight").unwrapped, skip_render_check=True)

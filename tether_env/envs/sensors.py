@@ -25,8 +25,9 @@ What is noised, per measurement key (SI):
   millimetres), noisy if a mapping gives them a sigma.
 
 :data:`FLIGHT_SIGMAS` are the one-sigmas the noise studies use (``agents.select_noise``,
-``agents.identifiability``): energy 50 J/kg (~1 cm/s of velocity knowledge at 5 km/s), positions
-100 m, load cell 10 N, temperature 2 K, radial velocity 5 cm/s. White noise is the sensors' best case
+``agents.identifiability``): energy 50 J/kg (~1 cm/s of velocity knowledge at ~4.7 km/s),
+navigation positions 100 m, radial velocity 5 cm/s, a load cell 10 N (~0.4 % of the 2.6 kN the
+tether carries at 150 s), a temperature reading 2 K. White noise is the sensors' best case
 (no bias, no drift, no correlation between steps): a policy that fails with it fails in flight too.
 """
 
