@@ -336,7 +336,7 @@ class TetherAerocaptureEnv(gym.Env):
                 "dispersion": dict(b.dispersion[0]), "last_info": copy.deepcopy(self._last_info),
                 "rng": copy.deepcopy(self.np_random.bit_generator.state),
                 # with sensor noise: the sensed row and the episode's noise (None without)
-                "sensing": None if b.sensors is None else {"S": b.S[0].copy(), "noise": b._noise[0].copy()}}
+                "sensing": b.sensing(0)}
 
     def set_state(self, state: dict) -> None:
         """Restore a :meth:`get_state` snapshot. The whole snapshot is checked first (its model,
@@ -423,8 +423,7 @@ class TetherAerocaptureEnv(gym.Env):
             getattr(b, name)[0] = copy.deepcopy(lane[name])
         b.dispersion[0] = dict(state["dispersion"])
         if b.sensors is not None:
-            b.S[0] = sensing["S"]
-            b._noise[0] = sensing["noise"].copy()
+            b.set_sensing(0, sensing)
         self._last_info = copy.deepcopy(state["last_info"])
         self.np_random.bit_generator.state = copy.deepcopy(rng_state)
 

@@ -433,7 +433,7 @@ class Batch:
         """Put ``model`` on lane ``i`` (its limits, initial state, kernels and lane arguments)."""
         self._set_limits(i, model)
         self.models[i] = model
-        self._mu[i] = float(getattr(model, "mu", math.nan))
+        self._mu[i] = float(model.mu)
         self._y0[i] = model.initial_state()
         kern = model.kernels
         self._kernels[i] = kern
@@ -712,6 +712,18 @@ class Batch:
                 out[key][:, pos] = sub[key]
             for key in ("reward", "cost", "terminated", "truncated", "success"):
                 out[key][pos] = sub[key]
+
+    def sensing(self, i: int) -> dict | None:
+        """Lane ``i``'s sensor state (a copy): its sensed row ``"S"`` and its episode's noise
+        ``"noise"``; None without sensor noise. For snapshots (:meth:`set_sensing` restores it)."""
+        if self.sensors is None:
+            return None
+        return {"S": self.S[i].copy(), "noise": self._noise[i].copy()}
+
+    def set_sensing(self, i: int, state: dict) -> None:
+        """Restore a :meth:`sensing` state on lane ``i`` (checked by the caller)."""
+        self.S[i] = state["S"]
+        self._noise[i] = state["noise"].copy()
 
     def _sense(self, idx) -> None:
         """The sensed rows ``S`` and the observation of lanes ``idx`` at their current step, with
