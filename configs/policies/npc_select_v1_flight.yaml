@@ -41,20 +41,14 @@ measurement_sigmas:
   temperature_max_K: 2.0
   cm_radius_m: 100.0
   radial_velocity_m_s: 0.05
-# Model validation (as in npc_select_v1.yaml, where the reasons are given for noise-free records;
-# with these weights a nominal record's misfit reads ~1, so the gate at 10 still passes it; it no
-# longer separates Mars-GRAM records as sharply: these weights are 5 to 1,000 times the noise-free
-# ones, so a Mars-GRAM record's misfit, 139-2,300 with those, reads that much smaller here; not
-# measured on gram):
-# Model validation: where the fitted draw does not explain the record (rms of the weighted residuals
-# above max_misfit_rms) the on-board model is not the truth and its predictions are not trusted; the
-# fallback flies instead (it has seen every measurement from the start, and was told the hold sent).
-# With the simulator as the model and noise-free measurements the misfit is 0.02-0.60 on nominal
-# training seeds 0-29, and 139-2,300 on `gram` training seeds 60-81 (fitted-model density
-# perturbations: one scale cannot describe an altitude-varying density); 10 sits far from both.
-# Measured before the gate, on the gram evaluation tier this file's fit-and-select flew 0.355, barely
-# above passive (0.345): its failures over the limits, the deeper atmosphere denser than the fit.
-max_misfit_rms: 10.0
+# Model validation, recalibrated for these weights: the misfit is the rms of ~900 residuals
+# (150 s x 6 measurements) in units of the noise's sigma, ~1 where the model explains the record,
+# with a sampling sd of ~1/sqrt(2 x 900) = 0.024. On training seeds 0-29 with the flight noise
+# (the fit alone, reel held): nominal 0.939-1.035 (median 0.998), gram 0.967-1.38 (median 1.094,
+# 20 of 30 above 1.05). With the noise-free file's gate of 10 every gram evaluation seed passed and
+# the fit-and-select flew 0.370 there (passive 0.345, npc_v1 0.505). 1.05, ~2 sd above 1, passes
+# every nominal training seed and hands two thirds of the gram ones to the fallback.
+max_misfit_rms: 1.05
 # The fallback: the dumbbell predictor-corrector on the late optimum (npc_v1.yaml: nominal 0.670,
 # gram 0.515), which estimates one density scale online and corrects for it as the pass goes on.
 fallback: configs/policies/npc_v1.yaml

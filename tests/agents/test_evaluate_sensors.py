@@ -46,3 +46,13 @@ def test_bad_sensor_flags_are_usage_errors(argv, match, capsys):
         main(["--policy", "passive", "--scenario", SCENARIO, "--episodes", "1", *argv])
     assert exc.value.code == 2
     assert match in capsys.readouterr().err
+
+
+def test_the_flight_fit_weighs_its_residuals_by_the_environments_flight_sigmas():
+    from agents.npc import NPC
+    from tether_env.envs.sensors import FLIGHT_SIGMAS
+
+    pol = NPC.from_file("configs/policies/npc_select_v1_flight.yaml")
+    assert dict(zip(pol.m_keys, pol.m_sigma.tolist(), strict=True)) == {k: FLIGHT_SIGMAS[k] for k in pol.m_keys}
+    assert set(pol.m_keys) == set(FLIGHT_SIGMAS)
+    assert 1.0 < pol.max_misfit < 1.2  # the noise's chi (~1) plus ~2 sampling sd, not the noise-free gate of 10
