@@ -75,15 +75,20 @@ class SensorModel:
         return {"name": self.name, "level": self.level, "sigmas": dict(self.sigmas)}
 
 
+def _nonnegative(name: str, value, what: str) -> float:
+    """``value`` as a float if it is a finite number >= 0, else ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(float(value)) or value < 0:
+        raise ValueError(f"{name}: {value!r} must be a finite number >= 0 ({what})")
+    return float(value)
+
+
 def resolve(sensor_noise, level=1.0) -> SensorModel | None:
     """The sensor model of the environment arguments ``sensor_noise`` (None or "none": exact
     measurements; "flight": :data:`FLIGHT_SIGMAS`; or a mapping of measurement key to one-sigma, SI)
     and ``sensor_noise_level`` (a multiplier >= 0). None when nothing is noised (the environment is
     then exactly as without the argument). ValueError naming the argument and the allowed values."""
-    if isinstance(level, bool) or not isinstance(level, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(float(level)) or level < 0:
-        raise ValueError(f"sensor_noise_level: {level!r} must be a finite number >= 0 (a multiplier of the sigmas)")
-    level = float(level)
+    level = _nonnegative("sensor_noise_level", level, "a multiplier of the sigmas")
     if sensor_noise is None or (isinstance(sensor_noise, str) and sensor_noise == "none"):
         if level != 1.0:
             raise ValueError(f"sensor_noise_level: {level:g} given without sensor_noise (use 'flight' or a mapping)")
@@ -98,10 +103,7 @@ def resolve(sensor_noise, level=1.0) -> SensorModel | None:
         for key, sig in sensor_noise.items():
             if key not in NOISE_COLUMNS:
                 raise ValueError(f"sensor_noise: unknown measurement {key!r}; noisable: {', '.join(NOISE_COLUMNS)}")
-            if isinstance(sig, bool) or not isinstance(sig, (int, float, np.integer, np.floating)) \
-                    or not math.isfinite(float(sig)) or sig < 0:
-                raise ValueError(f"sensor_noise[{key!r}]: {sig!r} must be a finite one-sigma >= 0 (SI)")
-            base[key] = float(sig)
+            base[key] = _nonnegative(f"sensor_noise[{key!r}]", sig, "a one-sigma, SI")
     else:
         raise ValueError(f"sensor_noise: {sensor_noise!r} is not None, 'none', 'flight' or a mapping of "
                          "measurement key to one-sigma (SI)")
