@@ -152,6 +152,7 @@ def test_a_snapshot_keeps_the_sensors():
     ({"sensor_noise": "flight", "sensor_noise_level": float("inf")}, "sensor_noise_level"),
     ({"sensor_noise": "flight", "sensor_noise_level": True}, "sensor_noise_level"),
     ({"sensor_noise_level": 2.0}, "without sensor_noise"),
+    ({"sensor_noise": "flight", "sensor_noise_level": 1e308}, "infinite"),
 ])
 def test_bad_sensor_arguments_are_refused_by_name(kwargs, match):
     with pytest.raises(ValueError, match=match):

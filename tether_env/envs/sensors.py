@@ -108,6 +108,9 @@ def resolve(sensor_noise, level=1.0) -> SensorModel | None:
         raise ValueError(f"sensor_noise: {sensor_noise!r} is not None, 'none', 'flight' or a mapping of "
                          "measurement key to one-sigma (SI)")
     sigmas = {k: s * level for k, s in base.items() if s * level > 0.0}
+    huge = [k for k, s in sigmas.items() if not math.isfinite(s)]
+    if huge:
+        raise ValueError(f"sensor_noise_level: {level:g} makes the sigma of {huge[0]} infinite")
     if not sigmas:
         return None
     cols = np.array([NOISE_COLUMNS[k] for k in sigmas], dtype=np.int64)
