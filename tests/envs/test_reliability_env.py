@@ -197,3 +197,103 @@ def test_human_rendering_without_a_display_warns():
     with pytest.warns(UserWarning, match="render_mode='human'.*no window"):
         env.reset(seed=0)
     env.close()
+
+
+# --- sensor noise drawn per control step -----------------------------------------------------------
+def test_sensor_rows_drawn_per_step_are_the_rows_of_one_episode_table():
+    """numpy's standard_normal fills in order: the rows drawn one per control step are, to the bit,
+    the rows of the (n_steps + 1, n_columns) table the same generator gives at once."""
+    from tether_env.envs.sensors import resolve
+
+    model = resolve("flight", 0.7)
+    rows = np.array([model.draw(g) for g in [np.random.default_rng(11)] for _ in range(300)])
+    table = np.random.default_rng(11).standard_normal((300, model.columns.shape[0])) * model.scale
+    assert rows.tobytes() == table.tobytes()
+
+
+def test_a_short_control_step_holds_no_episode_noise_table():
+    """At ctrl_dt_s 1e-4 s an episode has 12 million control steps; the noise of one step per lane
+    is what the environment holds, and the episode runs."""
+    env = TetherAerocaptureEnv(model="dumbbell", ctrl_dt_s=1e-4, sensor_noise="flight")
+    assert env.cfg.max_steps == 12_000_000
+    env.reset(seed=3)
+    b = env._batch
+    assert b._noise_row.shape == (1, len(b.sensors.columns)) and b._noise_row.nbytes < 1000
+    first = env.measurements()
+    for _ in range(3):
+        env.step(np.zeros(1))
+    assert env.measurements()["specific_energy_J_kg"] != first["specific_energy_J_kg"]
+    assert int(b._noise_k[0]) == int(b.k[0]) == 3
+
+
+def test_a_sigma_whose_noise_overflows_is_refused_by_name():
+    from tether_env.envs.core import build_config
+
+    with pytest.raises(ValueError, match=r"sensor_noise\['tension_reel_N'\].*too large"):
+        build_config("control_benchmark_v1", model="dumbbell", sensor_noise={"tension_reel_N": 1e308})
+    with pytest.raises(ValueError, match="sensor_noise_level.*too large"):
+        build_config("control_benchmark_v1", model="dumbbell", sensor_noise="flight", sensor_noise_level=1e306)
+    # a sigma a float holds, whose noise still makes a derived reading infinite (the eccentricity
+    # from the sensed energy): refused when it happens, naming the reading, never returned as inf
+    env = TetherAerocaptureEnv(model="dumbbell", sensor_noise={"specific_energy_J_kg": 1e306})
+    with pytest.raises(ValueError, match="sensor_noise.*eccentricity"):
+        for seed in range(20):
+            env.reset(seed=seed)
+
+
+def test_measurements_before_reset_raise_reset_needed():
+    env = TetherAerocaptureEnv(model="dumbbell")
+    with pytest.raises(gym.error.ResetNeeded, match="reset"):
+        env.measurements()
+    env.reset(seed=0)
+    assert env.measurements()["t_s"] == 0.0
+
+
+# --- set_state refuses what does not fit -----------------------------------------------------------
+def _noisy_snapshot(**kw):
+    env = TetherAerocaptureEnv(model="dumbbell", overrides={"run.max_time_s": 80.0}, **kw)
+    env.reset(seed=1)
+    for _ in range(5):
+        env.step(np.array([0.2]))
+    return env, env.get_state()
+
+
+def test_set_state_refuses_a_snapshot_of_other_sensors_naming_both():
+    _, snap = _noisy_snapshot(sensor_noise="flight")
+    other, own = _noisy_snapshot(sensor_noise="flight", sensor_noise_level=0.5)
+    before = _lane_state(other)
+    with pytest.raises(ValueError, match=r"'flight' at level 1 .*'flight' at level 0\.5"):
+        other.set_state(snap)
+    with pytest.raises(ValueError, match=r"'custom' at level 1 \(tension_reel_N=10\).*'flight' at level 0\.5"):
+        other.set_state(_noisy_snapshot(sensor_noise={"tension_reel_N": 10.0})[1])
+    after = _lane_state(other)
+    assert np.array_equal(before[0], after[0]) and before[1] == after[1]
+    other.set_state(own)  # its own still restores
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    (lambda s: {**s, "y": np.full_like(s["y"], np.nan)}, "'y' is not finite"),
+    (lambda s: {**s, "cmd": np.array([0.0, np.inf])}, "'cmd' is not finite"),
+    (lambda s: {**s, "lane": {**s["lane"], "phi": np.float64(np.nan)}}, "'phi' is not finite"),
+    (lambda s: {**s, "lane": {**s["lane"], "k": np.int64(-5)}},
+     r"'k' \(the control step\) is -5, expected an integer in 0\.\.80"),
+    (lambda s: {**s, "lane": {**s["lane"], "k": 81}}, r"'k' \(the control step\) is 81"),
+    (lambda s: {**s, "lane": {**s["lane"], "k": "abc"}}, "lane field 'k' is str 'abc', expected an integer"),
+    (lambda s: {**s, "lane": {**s["lane"], "k": 2.5}}, "lane field 'k' is float 2.5, expected an integer"),
+    (lambda s: {**s, "lane": {**s["lane"], "done": "no"}}, "lane field 'done' is str 'no', expected true or false"),
+    (lambda s: {**s, "lane": {**s["lane"], "obs": "x"}}, "lane field 'obs' is str 'x', expected a number array"),
+    (lambda s: {**s, "sensing": {**s["sensing"], "k": 99}}, r"sensing\['k'\]"),
+    (lambda s: {**s, "sensing": {**s["sensing"], "rng": {"bit_generator": "MT19937"}}}, r"sensing\['rng'\]"),
+    (lambda s: {**s, "sensing": {"S": s["sensing"]["S"], "noise": np.zeros((10, 6))}}, "table"),
+])
+def test_set_state_refuses_a_broken_snapshot_by_name(edit, fragment):
+    env, snap = _noisy_snapshot(sensor_noise="flight")
+    before = _lane_state(env)
+    env.step(np.zeros(1))
+    mid = _lane_state(env)
+    with pytest.raises(ValueError, match=fragment):
+        env.set_state(edit(snap))
+    after = _lane_state(env)
+    assert np.array_equal(mid[0], after[0]) and mid[1] == after[1] == before[1] + 1
+    env.set_state(snap)
+    assert env._batch.k[0] == before[1]

@@ -387,32 +387,43 @@ class TetherAerocaptureEnv(gym.Env):
         for name in _LANE_FIELDS:
             ref = getattr(b, name)[0]
             value = lane[name]
-            if np.shape(value) != np.shape(ref) or np.asarray(value).dtype.kind not in "biuf":
+            kind = np.asarray(ref).dtype.kind  # b: a flag, i: a count or code, f: a number
+            want = {"b": "true or false", "i": "an integer", "f": "a number"}[kind]
+            if not isinstance(value, (bool, int, float, np.bool_, np.integer, np.floating, np.ndarray)) or (
+                    np.asarray(value).dtype.kind not in {"b": "b", "i": "iu", "f": "iuf"}[kind]):
+                shown = type(value).__name__ if not isinstance(value, np.ndarray) else f"array of {value.dtype}"
+                raise ValueError(f"set_state: lane field {name!r} is {shown} {value!r:.40}, expected "
+                                 f"{want}{'' if np.ndim(ref) == 0 else ' array'} as get_state() gives")
+            if np.shape(value) != np.shape(ref):
                 raise ValueError(f"set_state: lane field {name!r} has shape {np.shape(value)}, expected "
                                  f"{np.shape(ref)} (a snapshot of an environment with other arguments, e.g. "
                                  f"another observation kind?)")
         if not isinstance(state["dispersion"], dict) or not isinstance(state["last_info"], dict):
             raise ValueError("set_state: 'dispersion' and 'last_info' must be dicts, as get_state() gives")
-        rng_state = state["rng"]
-        if not isinstance(rng_state, dict) or rng_state.get("bit_generator") != \
-                self.np_random.bit_generator.state["bit_generator"]:
-            raise ValueError("set_state: 'rng' is not the state of this environment's bit generator")
-        sensing = state.get("sensing")
-        if b.sensors is not None:
-            if not isinstance(sensing, dict) or not isinstance(sensing.get("noise"), np.ndarray) \
-                    or sensing["noise"].ndim != 2 or sensing["noise"].shape[1] != b.sensors.columns.shape[0]:
-                raise ValueError("set_state: this environment has sensor noise and the snapshot has none of its "
-                                 "kind ('sensing'): a snapshot of an environment with other sensor_noise?")
-            array("sensing['S']", sensing.get("S"), b.S[0].shape)
-        elif sensing is not None:
-            raise ValueError("set_state: the snapshot has sensor noise ('sensing'), this environment has none "
-                             "(sensor_noise=None)")
         model = b.models[0]
         if model is None or model.scenario is not scn:
             model = make_model(scn)
             model.check_dt(cfg.sim_dt_s)
             if model.initial_state().shape != b.Y[0].shape:
                 raise ValueError("set_state: the snapshot's scenario has another state size")
+        max_steps = core.episode_limits(scn, model.dp, cfg.action_mode, cfg.ctrl_dt_s).max_steps
+        k = int(lane["k"])
+        if not 0 <= k <= max_steps:
+            raise ValueError(f"set_state: lane field 'k' (the control step) is {k}, expected an integer in "
+                             f"0..{max_steps} (the snapshot's episode has {max_steps} control steps)")
+        if not bool(lane["done"]):  # a running episode: its state and book-keeping are finite numbers
+            for name, value in (("y", state["y"]), ("cmd", state["cmd"]),
+                                *((f"lane field {n!r}", lane[n]) for n in _FINITE_LANE_FIELDS)):
+                if not np.all(np.isfinite(value)):
+                    shown = name if name.startswith("lane") else repr(name)
+                    raise ValueError(f"set_state: {shown} is not finite (NaN or infinite entries) in a running "
+                                     "episode; expected the finite state of get_state()")
+        rng_state = state["rng"]
+        if not isinstance(rng_state, dict) or rng_state.get("bit_generator") != \
+                self.np_random.bit_generator.state["bit_generator"]:
+            raise ValueError("set_state: 'rng' is not the state of this environment's bit generator")
+        sensing = state.get("sensing")
+        b.check_sensing(sensing, k)
         # everything checked: write
         if model is not b.models[0]:
             b.install(0, model)
@@ -460,3 +471,6 @@ class TetherAerocaptureEnv(gym.Env):
 #: per-lane book-keeping arrays of a Batch that a snapshot carries
 _LANE_FIELDS = ("M", "k", "passed", "t_exit", "done", "outcome", "phi", "obs", "command", "r_start", "eps0",
                 "eps_goal", "eps_scale", "t_ref", "zscores")
+#: those that are finite in a running episode (M holds an infinite apoapsis on a hyperbola and a NaN
+#: temperature without the thermal model; t_exit is NaN until the exit)
+_FINITE_LANE_FIELDS = ("phi", "obs", "command", "r_start", "eps0", "eps_goal", "eps_scale", "t_ref", "zscores")

@@ -15,6 +15,7 @@ same way.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field
@@ -22,6 +23,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+from gymnasium.error import ResetNeeded
 
 from tether_env import dispersions as disp
 from tether_env import outcomes
@@ -387,7 +389,13 @@ class Batch:
         #: (tether_env.envs.sensors); M itself, the same array, when cfg.sensors is None
         self.sensors = cfg.sensors
         self.S = self.M if self.sensors is None else np.zeros((n, K.N_MEAS))
-        self._noise: list = [None] * n  # per lane: its episode's noise (SensorModel.draw), or None
+        # per lane, the sensor noise: the episode's own generator, the noise row of the step it last
+        # drew for (SensorModel.draw) and that step (-1: none yet); the rows are drawn as the
+        # episode reaches them, so nothing is held for the steps not yet flown
+        n_noise = 0 if self.sensors is None else self.sensors.columns.shape[0]
+        self._noise_rng: list = [None] * n
+        self._noise_row = np.zeros((n, n_noise))
+        self._noise_k = np.full(n, -1, dtype=np.int64)
         self._mu = np.zeros(n)  # per lane: the planet's mu (the sensed eccentricity)
         self._M_new = np.zeros((n, K.N_MEAS))
         self.k = np.zeros(n, dtype=np.int64)
@@ -448,7 +456,7 @@ class Batch:
     #: the model and the per-lane lists
     LANE_ARRAYS = ("Y", "M", "S", "_mu", "k", "passed", "t_exit", "done", "outcome", "phi", "obs", "command", "cmds", "r_start",
                    "eps0", "eps_goal", "eps_scale", "t_ref", "zscores", "_lane_prm", "_lane_obs_scale", "_custom",
-                   "cmd_lo", "cmd_hi")
+                   "cmd_lo", "cmd_hi", "_noise_row", "_noise_k")
 
     def copy_lane(self, src: int, dst: int) -> None:
         """Make lane ``dst`` a copy of lane ``src``'s episode as it stands: the state, the
@@ -456,8 +464,6 @@ class Batch:
         same parameters and scenario object), so that stepping ``dst`` with some actions gives bit
         for bit what stepping ``src`` with them would. Branches one episode into several
         continuations (:func:`tether_env.envs.rollout.run_shared`)."""
-        import copy
-
         for i, name in ((src, "src"), (dst, "dst")):
             if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not 0 <= i < self.n:
                 raise ValueError(f"copy_lane: {name} {i!r} is not a lane index in 0..{self.n - 1}")
@@ -472,7 +478,8 @@ class Batch:
             arr[dst] = arr[src]
         self.limits[dst] = self.limits[src]
         self.dispersion[dst] = dict(self.dispersion[src])
-        self._noise[dst] = self._noise[src]  # read only: the continuation reads the same sensors
+        # the continuation reads the same sensors: a copy of the generator draws the same rows
+        self._noise_rng[dst] = copy.deepcopy(self._noise_rng[src])
         self.models[dst] = clone
         self._y0[dst] = self._y0[src]
         kern = self._kernels[src]
@@ -585,8 +592,8 @@ class Batch:
         K.observe_row(self.obs[i], self.M[i], 0.0, self.t_ref[i], self.zscores[i], self._obs_cols, self._obs_off,
                       self._lane_obs_scale[i], OBS_BOUND)
         if self.sensors is not None:  # the episode's noise, from its own generator (seeded by the episode's)
-            noise_rng = np.random.default_rng(int(rng.integers(2**63)))
-            self._noise[i] = self.sensors.draw(noise_rng, lim.max_steps)
+            self._noise_rng[i] = np.random.default_rng(int(rng.integers(2**63)))
+            self._noise_k[i] = -1
             self._sense(np.array([i], dtype=np.int64))
         info = {"outcome": None, "t_s": 0.0, "dispersion": dict(self.dispersion[i]), "scenario": scn.name}
         info.update(self._readouts(self.M[i]))
@@ -714,16 +721,67 @@ class Batch:
                 out[key][pos] = sub[key]
 
     def sensing(self, i: int) -> dict | None:
-        """Lane ``i``'s sensor state (a copy): its sensed row ``"S"`` and its episode's noise
-        ``"noise"``; None without sensor noise. For snapshots (:meth:`set_sensing` restores it)."""
+        """Lane ``i``'s sensor state (a copy): the sensor model ``"sensors"``
+        (:meth:`SensorModel.to_dict`), the sensed row ``"S"``, the noise row ``"row"`` of step
+        ``"k"`` and the state of the episode's noise generator ``"rng"``; None without sensor noise.
+        For snapshots (:meth:`check_sensing` checks one, :meth:`set_sensing` restores it)."""
         if self.sensors is None:
             return None
-        return {"S": self.S[i].copy(), "noise": self._noise[i].copy()}
+        rng = self._noise_rng[i]
+        return {"sensors": self.sensors.to_dict(), "S": self.S[i].copy(), "row": self._noise_row[i].copy(),
+                "k": int(self._noise_k[i]), "rng": None if rng is None else copy.deepcopy(rng.bit_generator.state)}
+
+    def check_sensing(self, state, k: int) -> None:
+        """ValueError naming what does not fit if ``state`` is not a :meth:`sensing` state of this
+        batch's sensor model for an episode at control step ``k`` (None: no sensor noise)."""
+        mine = None if self.sensors is None else self.sensors.to_dict()
+        if state is not None and not isinstance(state, dict):
+            raise ValueError(f"set_state: 'sensing' is a {type(state).__name__}, expected None or the dict of "
+                             "get_state()")
+        if state is not None and "rng" not in state and "noise" in state:
+            raise ValueError("set_state: 'sensing' holds its episode's noise as a table, the format before the "
+                             "noise was drawn per step; take the snapshot again")
+        theirs = None if state is None else state.get("sensors")
+        if state is None or mine is None:
+            if state is not None or mine is not None:
+                raise ValueError(f"set_state: the snapshot's sensor noise is {_sensors_text(theirs)}, this "
+                                 f"environment's is {_sensors_text(mine)}; a snapshot continues only in an "
+                                 "environment with the same sensor_noise and sensor_noise_level")
+            return
+        missing = [key for key in ("sensors", "S", "row", "k", "rng") if key not in state]
+        if missing:
+            raise ValueError(f"set_state: 'sensing' has no {', '.join(map(repr, missing))}")
+        if theirs != mine:
+            raise ValueError(f"set_state: the snapshot's sensor noise is {_sensors_text(theirs)}, this environment's "
+                             f"is {_sensors_text(mine)}; a snapshot continues only in an environment with the same "
+                             "sensor_noise and sensor_noise_level")
+        for name, ref in (("S", self.S[0]), ("row", self._noise_row[0])):
+            value = state[name]
+            if not isinstance(value, np.ndarray) or value.shape != ref.shape or value.dtype.kind != "f":
+                raise ValueError(f"set_state: 'sensing[{name!r}]' is not a float array of shape {ref.shape}")
+        if not np.all(np.isfinite(state["row"])):
+            raise ValueError("set_state: 'sensing['row']' (the step's noise) is not finite")
+        nk = state["k"]
+        if isinstance(nk, bool) or not isinstance(nk, (int, np.integer)) or not -1 <= nk <= k:
+            raise ValueError(f"set_state: 'sensing['k']' is {nk!r}, expected an integer in -1..{k} (the step of "
+                             "the snapshot's noise row, at most the episode's step)")
+        rng = state["rng"]
+        if not isinstance(rng, dict) or rng.get("bit_generator") != "PCG64":
+            raise ValueError("set_state: 'sensing['rng']' is not the state of a PCG64 generator (the episode's "
+                             "noise generator)")
+        try:
+            np.random.PCG64().state = rng
+        except (TypeError, ValueError, KeyError) as exc:
+            raise ValueError(f"set_state: 'sensing['rng']' is not a valid PCG64 state ({exc})") from None
 
     def set_sensing(self, i: int, state: dict) -> None:
-        """Restore a :meth:`sensing` state on lane ``i`` (checked by the caller)."""
+        """Restore a :meth:`sensing` state on lane ``i`` (checked first with :meth:`check_sensing`)."""
         self.S[i] = state["S"]
-        self._noise[i] = state["noise"].copy()
+        self._noise_row[i] = state["row"]
+        self._noise_k[i] = int(state["k"])
+        bitgen = np.random.PCG64()
+        bitgen.state = copy.deepcopy(state["rng"])
+        self._noise_rng[i] = np.random.Generator(bitgen)
 
     def _sense(self, idx) -> None:
         """The sensed rows ``S`` and the observation of lanes ``idx`` at their current step, with
@@ -732,8 +790,22 @@ class Batch:
         if self.sensors is None or len(idx) == 0:
             return
         idx = np.asarray(idx, dtype=np.int64)
-        noise = np.stack([self._noise[i][min(int(self.k[i]), self._noise[i].shape[0] - 1)] for i in idx])
-        K.sense_lanes(self.S, self.M, idx, noise, self.sensors.columns, self._mu)
+        for i in idx:  # a row per step as the episode reaches it (its last step's row past the episode's end)
+            k = min(int(self.k[i]), self.limits[i].max_steps)
+            if k < self._noise_k[i]:
+                raise RuntimeError(f"lane {i}: its step {k} is behind its sensor noise (step {self._noise_k[i]}); "
+                                   "restore an episode with set_state or Batch.copy_lane, which carry the noise")
+            while self._noise_k[i] < k:
+                self._noise_row[i] = self.sensors.draw(self._noise_rng[i])
+                self._noise_k[i] += 1
+        K.sense_lanes(self.S, self.M, idx, self._noise_row[idx], self.sensors.columns, self._mu)
+        S, M = self.S[idx], self.M[idx]
+        bad = ~np.isfinite(S) & np.isfinite(M)
+        if bad.any():  # a sigma a float can hold, whose noise still overflows a sensed value
+            j, c = np.argwhere(bad)[0]
+            raise ValueError(f"sensor_noise: the noise of {_sensors_text(self.sensors.to_dict())} made lane "
+                             f"{idx[j]}'s sensed {_column_name(int(c))} {S[j, c]!r} (its true value "
+                             f"{M[j, c]:g}); use smaller sigmas")
         K.observe_lanes(self.obs, self.S, idx, self.k, float(self.cfg.ctrl_dt_s), self.t_ref, self.zscores,
                         self._obs_cols, self._obs_off, self._lane_obs_scale, OBS_BOUND)
 
@@ -757,10 +829,31 @@ class Batch:
         return info
 
 
+def _sensors_text(d: dict | None) -> str:
+    """A sensor model's JSON form (:meth:`SensorModel.to_dict`) for a message."""
+    if d is None:
+        return "none (sensor_noise=None)"
+    if not isinstance(d, dict):
+        return repr(d)
+    sig = ", ".join(f"{k}={v:g}" for k, v in d.get("sigmas", {}).items())
+    return f"{d.get('name')!r} at level {d.get('level'):g} ({sig})"
+
+
+def _column_name(c: int) -> str:
+    """The measurement key of measurement column ``c`` (its index where the policy does not read it)."""
+    for key, col in POLICY_COLUMNS:
+        if col == c:
+            return key
+    return f"measurement column {c}"
+
+
 def measurements(batch: Batch, i: int) -> dict:
     """Lane ``i``'s measurements in SI, keyed as :data:`tether_env.policies.MEASUREMENTS`
     (:data:`tether_env.physics.measure.POLICY_COLUMNS`): what a policy reads, with the sensor noise
-    when the environment has some (:mod:`tether_env.envs.sensors`)."""
+    when the environment has some (:mod:`tether_env.envs.sensors`). ResetNeeded before the lane's
+    first reset (there is nothing measured yet)."""
+    if batch.models[i] is None:
+        raise ResetNeeded(f"measurements() before reset(): lane {i} has no episode; call reset() first")
     m = batch.S[i]
     out = {"t_s": float(batch.k[i] * batch.cfg.ctrl_dt_s)}
     out.update((key, float(m[col])) for key, col in POLICY_COLUMNS)
@@ -775,6 +868,9 @@ def lanes_measurements(batch: Batch, lanes) -> list[dict]:
     """:func:`measurements` of each lane of ``lanes`` (the same dicts, built from one array read:
     ~4x faster for many lanes)."""
     lanes = np.asarray(lanes, dtype=np.int64)
+    never = [int(i) for i in lanes if batch.models[i] is None]
+    if never:
+        raise ResetNeeded(f"measurements() before reset(): lane {never[0]} has no episode; call reset() first")
     t = (batch.k[lanes] * batch.cfg.ctrl_dt_s).tolist()
     rows = batch.S[np.ix_(lanes, _POLICY_COLS)].tolist()
     return [{"t_s": ti, **dict(zip(_POLICY_KEYS, row, strict=True))} for ti, row in zip(t, rows, strict=True)]

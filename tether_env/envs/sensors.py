@@ -54,6 +54,12 @@ NOISE_COLUMNS = {"cm_radius_m": K.M_RADIUS, "radial_velocity_m_s": K.M_RADIAL_VE
 #: the named sensor models
 NAMED = {"flight": FLIGHT_SIGMAS}
 
+#: a bound on |z| of any deviate ``numpy.random.Generator.standard_normal`` returns: its ziggurat's
+#: tail is r + x with r = 3.654 and x = -ln(1 - U) / r for a 53-bit U, so |z| < 3.654 + 36.74 / 3.654
+#: = 13.71. A sigma times it must be a finite float, or the sensed value can be infinite.
+MAX_DEVIATE = 14.0
+_MAX_SIGMA = float(np.finfo(np.float64).max) / MAX_DEVIATE
+
 
 @dataclass(frozen=True)
 class SensorModel:
@@ -65,10 +71,13 @@ class SensorModel:
     columns: np.ndarray  # int64, the measurement columns of ``sigmas``, in its order
     scale: np.ndarray  # float64, their sigmas
 
-    def draw(self, rng: np.random.Generator, n_steps: int) -> np.ndarray:
-        """One episode's noise: ``(n_steps + 1, len(columns))``, row k added at control step k
-        (row 0 at the reset)."""
-        return rng.standard_normal((n_steps + 1, self.columns.shape[0])) * self.scale
+    def draw(self, rng: np.random.Generator) -> np.ndarray:
+        """One control step's noise, SI, shape ``(len(columns),)``. An episode draws a row at the
+        reset (step 0) and one at each control step after it, in order, from its own generator
+        (:class:`tether_env.envs.core.Batch`); ``standard_normal`` fills an array in order, so
+        these rows are those of one ``(n_steps + 1, len(columns))`` table drawn at the reset, with
+        nothing held for the steps not yet flown."""
+        return rng.standard_normal(self.columns.shape[0]) * self.scale
 
     def to_dict(self) -> dict:
         """The JSON form (recorded with results)."""
@@ -111,6 +120,12 @@ def resolve(sensor_noise, level=1.0) -> SensorModel | None:
     huge = [k for k, s in sigmas.items() if not math.isfinite(s)]
     if huge:
         raise ValueError(f"sensor_noise_level: {level:g} makes the sigma of {huge[0]} infinite")
+    huge = [k for k, s in sigmas.items() if not math.isfinite(s * MAX_DEVIATE)]
+    if huge:
+        what = "sensor_noise_level" if name != "custom" else f"sensor_noise[{huge[0]!r}]" + (
+            f" with sensor_noise_level {level:g}" if level != 1.0 else "")
+        raise ValueError(f"{what}: the sigma of {huge[0]}, {sigmas[huge[0]]:g}, is too large: its noise (up to "
+                         f"{MAX_DEVIATE:g} sigma) overflows a float; expected a sigma <= {_MAX_SIGMA:g}")
     if not sigmas:
         return None
     cols = np.array([NOISE_COLUMNS[k] for k in sigmas], dtype=np.int64)
