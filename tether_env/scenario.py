@@ -620,6 +620,9 @@ def parse_set(items: list[str] | None) -> dict[str, Any]:
 def apply_overrides(raw: dict, overrides: dict[str, Any], source: str = "<overrides>") -> None:
     """Set ``section.key`` values (file units) in a raw mapping, in place, rejecting unknown keys."""
     for path, value in overrides.items():
+        if not isinstance(path, str):
+            raise ScenarioError(f"{source}: override key {path!r} (value {value!r}) is not a 'section.key' string, "
+                                "e.g. 'approach.eccentricity'")
         section, _, key = path.partition(".")
         if section in raw and raw[section] is None:  # an empty section in the file
             raw[section] = {}

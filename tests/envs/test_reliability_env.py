@@ -297,3 +297,38 @@ def test_set_state_refuses_a_broken_snapshot_by_name(edit, fragment):
     assert np.array_equal(mid[0], after[0]) and mid[1] == after[1] == before[1] + 1
     env.set_state(snap)
     assert env._batch.k[0] == before[1]
+
+
+# --- argument types named in the message -----------------------------------------------------------
+@pytest.mark.parametrize("overrides", [{1: 2}, {None: 1.0}, {"tether": 2.0}, {"tether.": 2.0}])
+def test_override_keys_that_are_not_section_key_strings_are_refused(overrides):
+    with pytest.raises(ValueError, match=r"overrides: key .* is not a 'section\.key' string"):
+        gym.make("TetherAerocaptureDumbbell-v1", overrides=overrides)
+    env = TetherAerocaptureEnv(model="dumbbell", overrides={"run.max_time_s": 5.0})
+    with pytest.raises(ValueError, match=r"reset options\['overrides'\]: key .* is not a 'section\.key' string"):
+        env.reset(seed=0, options={"overrides": overrides})
+
+
+@pytest.mark.parametrize("seed", [1.5, -1, True, "a", [1, 2.5], [0, -3], {"a": 1}, np.zeros((2, 1), int)])
+def test_vector_reset_refuses_a_seed_that_is_not_an_int_or_a_list_of_them(seed):
+    venv = TetherAerocaptureVectorEnv(2, model="dumbbell", overrides={"run.max_time_s": 5.0})
+    with pytest.raises(ValueError, match=r"seed: .*(integer >= 0|needed)"):
+        venv.reset(seed=seed)
+
+
+def test_vector_reset_takes_an_int_a_list_or_an_array_of_seeds():
+    venv = TetherAerocaptureVectorEnv(2, model="dumbbell", overrides={"run.max_time_s": 5.0})
+    a = venv.reset(seed=7)[0]
+    b = venv.reset(seed=[7, 8])[0]
+    c = venv.reset(seed=np.array([7, 8]))[0]
+    assert np.array_equal(a, b) and np.array_equal(a, c)
+    venv.reset(seed=[None, 3])
+    with pytest.raises(ValueError, match="a list of 2 seeds is needed"):
+        venv.reset(seed=[1])
+    with pytest.raises(gym.error.ResetNeeded):
+        TetherAerocaptureVectorEnv(2, model="dumbbell").step(np.zeros((2, 1)))
+    from tether_env.envs.core import lanes_measurements
+
+    fresh = TetherAerocaptureVectorEnv(2, model="dumbbell")
+    with pytest.raises(gym.error.ResetNeeded, match="lane 0"):
+        lanes_measurements(fresh.batch, [0, 1])

@@ -117,6 +117,14 @@ def _finite_number(name: str, value, lo: float | None = None, lo_open: bool = Tr
     return v
 
 
+def _check_override_keys(name: str, overrides: dict) -> None:
+    """ValueError naming ``name`` unless every key of ``overrides`` is a ``'section.key'`` string."""
+    for key in overrides:
+        if not isinstance(key, str) or key.count(".") != 1 or "" in key.split("."):
+            raise ValueError(f"{name}: key {key!r} is not a 'section.key' string (e.g. 'tether.alpha0_deg'); "
+                             "the keys are the scenario file's, in its units")
+
+
 def _choice(name: str, value, choices) -> str:
     if not isinstance(value, str) or value not in choices:
         raise ValueError(f"{name}: {value!r} is not one of {', '.join(map(repr, choices))}")
@@ -243,6 +251,7 @@ def build_config(scenario="control_benchmark", model: str = "lumped", action_mod
             weights[k] = _finite_number(f"reward_weights[{k!r}]", w, lo=0.0, lo_open=False)
     if overrides is not None and not isinstance(overrides, dict):
         raise ValueError(f"overrides: {overrides!r} is not a mapping of 'section.key' to value")
+    _check_override_keys("overrides", overrides or {})
     if not isinstance(scenario, (str, Path, Scenario)):
         raise ValueError(f"scenario: {scenario!r} is not a scenario name, a path or a Scenario")
     ov = dict(overrides or {})
@@ -529,6 +538,7 @@ class Batch:
             extra = options.get("overrides") or {}
             if not isinstance(extra, dict):
                 raise ValueError(f"reset options['overrides']: {extra!r} is not a mapping of 'section.key' to value")
+            _check_override_keys("reset options['overrides']", extra)
             if "model.kind" in extra and extra["model.kind"] != cfg.model_kind:
                 raise ValueError("reset options['overrides']: model.kind cannot change within an environment")
             for key in FIXED_AT_MAKE:

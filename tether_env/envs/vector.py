@@ -101,16 +101,9 @@ class TetherAerocaptureVectorEnv(VectorEnv):
     def reset(self, *, seed: int | list | None = None, options: dict | None = None):
         """Reset all lanes (or those in ``options["reset_mask"]``). ``seed``: None, an int (lane i
         gets ``seed + i``) or a list of per-lane seeds."""
-        super().reset(seed=seed if isinstance(seed, (int, np.integer)) else None)
         n = self.num_envs
-        if seed is None:
-            seeds = [None] * n
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"seed: a list of {n} seeds is needed, got {len(seeds)}")
+        seeds = lane_seeds(seed, n)
+        super().reset(seed=int(seed) if _is_seed(seed) else None)
         opts = dict(options or {})
         mask = opts.pop("reset_mask", None)
         if mask is None:
@@ -243,6 +236,32 @@ class TetherAerocaptureVectorEnv(VectorEnv):
         """The scenario of lane ``i``'s current episode (dispersions applied)."""
         m = self._batch.models[i]
         return self.cfg.scenario if m is None else m.scenario
+
+
+def _is_seed(value) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)) and value >= 0
+
+
+def lane_seeds(seed, n: int) -> list:
+    """The per-lane seeds of ``reset(seed=...)``: None (every lane continues its generator), an
+    integer >= 0 (lane i gets ``seed + i``) or a sequence of ``n`` entries, each an integer >= 0 or
+    None; ValueError naming ``seed`` and what is allowed otherwise."""
+    allowed = (f"expected None, an integer >= 0 (lane i gets seed + i) or a list of {n} integers >= 0 "
+               "(None for a lane that continues its generator)")
+    if seed is None:
+        return [None] * n
+    if _is_seed(seed):
+        return [int(seed) + i for i in range(n)]
+    if isinstance(seed, (str, bytes, dict, set)) or not hasattr(seed, "__len__") or np.ndim(seed) != 1:
+        shown = " ".join(repr(seed).split())  # one line, as an array's repr is not
+        raise ValueError(f"seed: {shown[:60]} is not allowed; {allowed}")
+    seeds = list(seed)
+    if len(seeds) != n:
+        raise ValueError(f"seed: a list of {n} seeds is needed (one per lane), got {len(seeds)}")
+    for i, s in enumerate(seeds):
+        if s is not None and not _is_seed(s):
+            raise ValueError(f"seed: entry {i}, {s!r}, is not allowed; {allowed}")
+    return [None if s is None else int(s) for s in seeds]
 
 
 def _mask_infos(infos: dict, mask: np.ndarray) -> dict:
