@@ -8,13 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
+from tether_env import resources
 from tether_env.physics import deployer as dep
 from tether_env.physics.registry import ENV_KINDS
-from tether_env.resources import config_path, configs_dir
+from tether_env.resources import config_path
 
-#: the repository root of a checkout (relative config paths are read from here), else the folder
-#: that holds the installed configs
-ROOT = configs_dir().parent
 #: the open-loop-optimized schedule (``python -m agents.optimize_open_loop``)
 OPEN_LOOP_OPTIMIZED = config_path("policies", "open_loop_optimized.yaml")
 #: the committed per-seed ceilings (``python -m agents.ceiling --export``)
@@ -44,7 +42,7 @@ def command_range(scenario, mode: str) -> tuple[float, float]:
 def benchmark_snapshot(scenario: str, dispersions: str, model: str) -> dict:
     """What a ceiling result is valid for, as JSON: the benchmark scenario as loaded (every key,
     file units; the tension check and the dispersion widths included), the dispersion set's table
-    and the model (:func:`benchmark_fingerprint` hashes it; ``agents.ceiling`` stores it, so that a
+    and the model (:func:`benchmark_fingerprint` hashes it; ``agents.evaluation.ceiling`` stores it, so that a
     later ``--revalidate`` can tell which keys changed)."""
     import json
 
@@ -58,7 +56,7 @@ def benchmark_snapshot(scenario: str, dispersions: str, model: str) -> dict:
 
 
 def benchmark_fingerprint(scenario: str, dispersions: str, model: str) -> str:
-    """A hash of :func:`benchmark_snapshot`. ``agents.evaluate`` refuses a ceiling file whose
+    """A hash of :func:`benchmark_snapshot`. ``agents.evaluation.evaluate`` refuses a ceiling file whose
     fingerprint differs from the benchmark it evaluates (a stale ceiling would compare policies with
     feasibility on other draws)."""
     import hashlib
@@ -78,12 +76,23 @@ def snapshot_changes(old: dict, new: dict, prefix: str = "") -> list[str]:
     return [] if old == new else [prefix.rstrip(".")]
 
 
-def find_beside(path, value):
-    """The file ``value`` names, looked up beside the parameter file ``path``, else from the
-    repository root; None if neither exists."""
-    from pathlib import Path
+def find(value, beside=None) -> Path | None:
+    """The file or folder a reference names (:func:`tether_env.resources.find`: absolute, relative to
+    ``beside`` or the current folder, or a shipped ``configs/...`` name), also a shipped agent by its
+    documented path ``agents/pretrained/<run>[/...]``; None where nothing is there."""
+    found = resources.find(value, beside)
+    parts = Path(str(value)).parts
+    if found is None and len(parts) > 2 and parts[:2] == ("agents", "pretrained"):
+        shipped = PRETRAINED.joinpath(*parts[2:])
+        found = shipped if shipped.exists() else None
+    return found
 
-    return next((c for c in (Path(path).parent / str(value), ROOT / str(value)) if c.is_file()), None)
+
+def find_beside(path, value) -> Path | None:
+    """The file ``value`` names in the parameter file ``path``: relative to that file's folder, or a
+    shipped name (:func:`find`); None if it is not a file."""
+    found = find(value, Path(path).parent)
+    return found if found is not None and found.is_file() else None
 
 
 def read_parameter_file(path, spec: str, what: str) -> tuple:

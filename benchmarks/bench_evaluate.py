@@ -2,7 +2,7 @@
 
     python benchmarks/bench_evaluate.py [--seeds 40] [--repeats 2] [--policy NAME ...] [--scenario control_benchmark_v1]
 
-Both paths in one process, one numba thread (as in a worker of ``agents.evaluate``), on the same
+Both paths in one process, one numba thread (as in a worker of ``agents.evaluation.evaluate``), on the same
 seeds of the main tier (``--seeds`` evaluation seeds: every fifth of the first five times as many,
 to spread the draws):
 
@@ -30,8 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # agents/ from the
 
 import numba  # noqa: E402
 
-from agents.evaluate import eval_seeds  # noqa: E402
-from agents.registry import check_policy_spec, make_policy  # noqa: E402
+from agents.evaluation.evaluate import eval_seeds  # noqa: E402
+from agents.evaluation.registry import check_policy_spec, make_policy  # noqa: E402
 from tether_env.cli import positive_int  # noqa: E402
 from tether_env.envs.core import Batch  # noqa: E402
 from tether_env.envs.rollout import run_episodes, run_shared  # noqa: E402

@@ -1,7 +1,8 @@
-"""The package's structure (issue 12): no import cycle anywhere in tether_env/ or agents/ (every
+"""The package's structure: no import cycle anywhere in tether_env/ or agents/ (every
 import counts, function-level ones too: a cycle broken by a late import is still a cycle), the
 physics imports nothing above it, and the environment layer reads no model through reflection or
-private attributes."""
+private attributes; agents/ in rooms by role, the package never reaching into studies/ (by an import
+or an importlib look-up), and every importlib look-up naming a module that exists."""
 
 import ast
 from pathlib import Path
@@ -113,3 +114,70 @@ def test_envs_read_models_through_their_contract():
             if (isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")
                     and not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"))):
                 pytest.fail(f"{path.name}:{node.lineno}: reads the private attribute {node.attr!r} of another object")
+
+
+ROOMS = ("policies", "training", "evaluation", "design")
+#: the rooms a room may import from (besides itself, agents.common and tether_env): a policy never
+#: imports how it is trained, evaluated or designed
+ROOM_DEPENDS = {"policies": (), "training": ("policies",), "evaluation": ("policies",),
+                "design": ("policies", "evaluation")}
+
+
+def _string_lookups(path: Path) -> list[tuple[int, str]]:
+    """The string constants of a module that uses ``importlib`` or ``__import__`` (each a possible
+    dynamic look-up), with their lines."""
+    tree = ast.parse(path.read_text(), str(path))
+    uses = any(isinstance(n, (ast.Import, ast.ImportFrom)) and any(a.name == "importlib" for a in n.names)
+               or isinstance(n, ast.Name) and n.id == "__import__" for n in ast.walk(tree))
+    if not uses:
+        return []
+    return [(n.lineno, n.value) for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)]
+
+
+def test_agents_live_in_rooms_by_role():
+    mods = _modules()
+    for room in ROOMS:
+        assert f"agents.{room}" in mods, f"agents/{room}/ is missing"
+    top = sorted(m for m in mods if m.count(".") == 1 and m.startswith("agents."))
+    for m in top:  # the top level holds the commands (a build_parser and a main from a room) and common
+        if m in ("agents.common", "agents.__main__") or m.split(".")[1] in ROOMS:
+            continue
+        src = mods[m].read_text()
+        assert "def " not in src and "class " not in src, f"{m}: the top level holds command entry points only"
+    graph = _graph()
+    for m, deps in graph.items():
+        parts = m.split(".")
+        if parts[0] != "agents" or len(parts) < 2 or parts[1] not in ROOMS:
+            continue
+        for d in deps:
+            dp = d.split(".")
+            if dp[0] == "agents" and len(dp) > 1 and dp[1] in ROOMS and dp[1] != parts[1]:
+                assert dp[1] in ROOM_DEPENDS[parts[1]], f"{m} imports {d}: agents.{parts[1]} may use only " \
+                                                        f"{ROOM_DEPENDS[parts[1]] or 'itself'}"
+
+
+def test_the_package_never_imports_a_study():
+    study_names = {p.stem for p in (ROOT / "studies").rglob("*.py")}
+    mods = _modules()
+    for m, path in mods.items():
+        tree = ast.parse(path.read_text(), str(path))
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level:
+                names = [node.module or ""]
+            for n in names:
+                assert n.split(".")[0] not in study_names | {"studies"}, f"{m}:{node.lineno} imports the study {n}"
+        for line, text in _string_lookups(path):
+            assert not text.startswith("studies") and text.split(".")[0] not in study_names, \
+                f"{m}:{line}: looks up {text!r}, a study"
+
+
+def test_every_importlib_lookup_names_an_existing_module():
+    mods = _modules()
+    for m, path in mods.items():
+        for line, text in _string_lookups(path):
+            target = text.split(":")[0]  # "module:attribute" names a module's attribute
+            if target.split(".")[0] in PACKAGES and "." in target and " " not in target:
+                assert target in mods, f"{m}:{line}: looks up {text!r}, which is no module of the package"

@@ -70,7 +70,7 @@ def test_simulate_and_evaluate_check_out_before_computing(tmp_path, capsys, monk
     monkeypatch.setattr(simulate_mod, "simulate", never)
     rc, _, err = run_cli(capsys, ["simulate", "paper_calibrated", "--out", str(blocker / "sub")])
     assert rc == 2 and "--out" in err
-    import agents.evaluate as ev
+    import agents.evaluation.evaluate as ev
 
     monkeypatch.setattr(ev, "evaluate", never)
     with pytest.raises(SystemExit) as exc:
@@ -376,7 +376,7 @@ def test_cli_json_outputs_are_strict_json(capsys):
     assert rc == 0 and strict_json(out)["param"] == "approach.initial_radius_km"
 
 
-# --- item 9: agents.evaluate arguments -------------------------------------------------------------
+# --- item 9: agents.evaluation.evaluate arguments -------------------------------------------------------------
 @pytest.mark.parametrize("argv, fragment", [
     (["--policy", "passive", "--episodes", "-3"], "--episodes"),
     (["--policy", "passive", "--episodes", "0"], "--episodes"),
@@ -387,7 +387,7 @@ def test_cli_json_outputs_are_strict_json(capsys):
     (["--policy", "warp-drive"], "warp-drive"),
 ])
 def test_evaluate_usage_errors_exit_2_before_any_episode(argv, fragment, capsys, monkeypatch):
-    import agents.evaluate as ev
+    import agents.evaluation.evaluate as ev
 
     def never(*a, **k):
         raise AssertionError("evaluated a usage error")
@@ -401,7 +401,7 @@ def test_evaluate_usage_errors_exit_2_before_any_episode(argv, fragment, capsys,
 
 
 def test_evaluate_api_refuses_bad_counts():
-    from agents.evaluate import evaluate
+    from agents.evaluation.evaluate import evaluate
 
     for kw, fragment in (({"episodes": 0}, "episodes"), ({"episodes": -3}, "episodes"), ({"workers": 0}, "workers")):
         with pytest.raises(ValueError, match=fragment):

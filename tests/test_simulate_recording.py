@@ -111,7 +111,7 @@ def assert_bit_identical(a: sim.SimulationResult, b: sim.SimulationResult) -> No
 def test_compiled_recording_is_the_python_recording_bit_for_bit(case, monkeypatch, altitude_schedule):
     scenario, overrides, policy, states = CASES[case]
     if policy == "tension-setpoint" and policies._agent_registry() is None:
-        pytest.skip("the agents (agents.registry) are not importable")
+        pytest.skip("the agents (agents.evaluation.registry) are not importable")
     policy = _policy(policy, altitude_schedule)
     fast = _run(monkeypatch, "compiled", scenario, overrides, policy, states)
     slow = _run(monkeypatch, "python", scenario, overrides, policy, states)

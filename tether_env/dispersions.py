@@ -85,7 +85,8 @@ DISPERSIONS: dict[str, list[tuple[str, str, float | str]]] = {
 #: the fitted-model seeds the ``gram`` set draws lie in [0, GRAM_SEED_RANGE)
 GRAM_SEED_RANGE = 2**32
 
-_BOUNDS = {
+#: the allowed range (file units) a drawn value is clipped to, per key where a tail could leave it
+BOUNDS = {
     "thermal.emissivity": (1e-3, 1.0),
     "atmosphere.density_scale": (0.0, 100.0),
     "probe.drag_coefficient": (0.0, math.inf),
@@ -148,6 +149,60 @@ def draw(name: str, rng: np.random.Generator, scenario, eval_index: int | None =
             value = base + rng.uniform(-par, par)
         else:  # pragma: no cover - table is static
             raise ValueError(kind)
-        lo, hi = _BOUNDS.get(key, (-math.inf, math.inf))
+        lo, hi = BOUNDS.get(key, (-math.inf, math.inf))
         out[key] = float(min(max(value, lo), hi))
     return out
+
+
+def prior_table(scenario, keys, dispersions: str = "nominal") -> list[tuple[str, str, float, float]]:
+    """Per key of ``keys``: (key, distribution kind, nominal value in file units, width), the
+    ``dispersions`` set's entries for ``scenario`` (its own widths: ``hard``'s are wider). The rows
+    :func:`to_z` and :func:`from_z` read."""
+    if dispersions not in DISPERSIONS:
+        raise ValueError(f"dispersions: {dispersions!r} is not one of {', '.join(DISPERSIONS)}")
+    raw = scenario.raw if scenario.raw else to_dict(scenario)  # the base draw() perturbs
+    table = {key: (kind, par) for key, kind, par in DISPERSIONS[dispersions] if kind != "gram"}
+    out = []
+    for key in keys:
+        if key not in table:
+            raise ValueError(f"keys: {key!r} is not a dispersed key; allowed: {', '.join(table)}")
+        kind, par = table[key]
+        section, field = key.split(".")
+        out.append((key, kind, float(raw[section][field]), width(scenario, par)))
+    return out
+
+
+def from_z(prior, z) -> dict[str, float]:
+    """File-unit overrides of the draw ``z`` (prior sigmas per row of ``prior``, :func:`prior_table`;
+    a uniform half-width w has sigma w / sqrt 3), clipped to :data:`BOUNDS` as :func:`draw` clips."""
+    out = {}
+    for (key, kind, base, w), zi in zip(prior, z, strict=True):
+        zi = float(zi)
+        if kind == "lognormal":
+            v = base * math.exp(w * zi)
+        elif kind == "normal_abs":
+            v = base + w * zi
+        elif kind == "normal_rel":
+            v = base * (1.0 + w * zi)
+        else:  # uniform_abs
+            v = base + w / math.sqrt(3.0) * zi
+        lo, hi = BOUNDS.get(key, (-math.inf, math.inf))
+        out[key] = float(min(max(v, lo), hi))
+    return out
+
+
+def to_z(prior, values: dict) -> np.ndarray:
+    """The draw ``values`` (file units) in prior sigmas per row of ``prior`` (:func:`prior_table`);
+    the inverse of :func:`from_z` inside :data:`BOUNDS`."""
+    z = []
+    for key, kind, base, w in prior:
+        v = float(values[key])
+        if kind == "lognormal":
+            z.append(math.log(v / base) / w)
+        elif kind == "normal_abs":
+            z.append((v - base) / w)
+        elif kind == "normal_rel":
+            z.append((v / base - 1.0) / w)
+        else:  # uniform_abs
+            z.append((v - base) / (w / math.sqrt(3.0)))
+    return np.array(z)

@@ -13,8 +13,8 @@ Spec strings (the CLI's ``--policy``)::
     tension:<N>             constant commanded tension at the orbiter
     schedule:<file.yaml>    piecewise-linear rate, length or tension versus time or a measurement
 
-and, when the agents are importable (a checkout's ``agents``, installed as ``tether_agents``), every
-name of their registry (:mod:`agents.registry`: ``open-loop-optimized``, ``tension-setpoint``,
+and, when the agents are importable (``agents``), every
+name of their registry (:mod:`agents.evaluation.registry`: ``open-loop-optimized``, ``tension-setpoint``,
 ``npc``, ``ppo:<run dir>``), looked up only when a spec is none of the above.
 """
 
@@ -45,17 +45,17 @@ class Policy(abc.ABC):
 
     **Lanes.** :meth:`reset_batch` and :meth:`command_batch` fly ``n`` independent episodes at once
     (the lanes of :class:`tether_env.envs.vector.TetherAerocaptureVectorEnv`, as
-    ``agents.evaluate`` does): each lane has its own policy state, and lane i's commands are exactly
+    ``agents.evaluation.evaluate`` does): each lane has its own policy state, and lane i's commands are exactly
     those :meth:`reset` and :meth:`command` give on that lane's measurements alone. The default keeps
     one deep copy of the policy per lane and loops over them (correct for any policy); policies whose
     command is a formula vectorise it (passive, constants, schedules) or batch their expensive part
-    (:class:`agents.policies.PPOPolicy`: one network call per control step for all lanes).
+    (:class:`agents.policies.ppo.PPOPolicy`: one network call per control step for all lanes).
     """
 
     #: "rate" (command in m/s) or "tension" (command in N)
     mode: str = "rate"
     name: str = "policy"
-    #: whether ``agents.evaluate`` may fly this policy's seeds as lanes of a vector environment,
+    #: whether ``agents.evaluation.evaluate`` may fly this policy's seeds as lanes of a vector environment,
     #: beside the other policies on shared lanes (:func:`tether_env.envs.rollout.run_shared`): its
     #: :meth:`command_batch` gives each lane what :meth:`command` gives alone, whatever the batch;
     #: False: one episode at a time (the default, for policies this package does not know; a
@@ -325,7 +325,9 @@ def from_spec(spec: str | Policy | None) -> Policy:
             raise ValueError(f"--policy {text!r}: the command must be finite")
         return ConstantRate(value) if name == "rate" else ConstantTension(value)
     if name == "schedule" and arg:
-        return Schedule.from_file(arg)
+        from tether_env.resources import find
+
+        return Schedule.from_file(find(arg) or arg)  # a path, or a shipped configs/... name
     agents = _agent_registry()
     if agents is not None:
         try:
@@ -339,13 +341,11 @@ def from_spec(spec: str | Policy | None) -> Policy:
 
 
 def _agent_registry():
-    """The agents' policy registry (:mod:`agents.registry`, installed as ``tether_agents``), looked
+    """The agents' policy registry (:mod:`agents.evaluation.registry`), looked
     up only when a spec is not one of this module's; None when the agents are not importable."""
     import importlib
 
-    for name in ("tether_agents.registry", "agents.registry"):
-        try:
-            return importlib.import_module(name)
-        except ImportError:
-            continue
-    return None
+    try:
+        return importlib.import_module("agents.evaluation.registry")
+    except ImportError:
+        return None

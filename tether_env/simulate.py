@@ -173,7 +173,7 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
     overrides : ``{"section.key": value}`` (file units) or ``["section.key=value", ...]``
     policy : the reel policy: a :class:`~tether_env.policies.Policy` or a spec string
         (``passive``, ``rate:<m/s>``, ``tension:<N>``, ``schedule:<file.yaml>``, and the agents'
-        ``npc``, ``ppo:<run dir>``, ... of :mod:`agents.registry`); default passive.
+        ``npc``, ``ppo:<run dir>``, ... of :mod:`agents.evaluation.registry`); default passive.
         It is asked for a command every ``run.ctrl_dt_s`` (default ``run.output_dt_s``); commands outside the deployer's
         limits are clipped and counted (``commands_clipped``).
     progress : show a progress bar (tqdm) over simulated time

@@ -9,7 +9,7 @@
 # predictor (the dumbbell) is no better a judge of the lumped tether's tension than the table.
 # The base: the drag-scheduled table's pick (sense_time_s 150 s there; first_decision_s below
 # must not come before it).
-base_selection: configs/policies/scheduled_v1.yaml
+base_selection: scheduled_v1.yaml
 # Every other parameter as npc_v1.yaml, where each has its reason (measured there with the
 # open-loop base):
 first_decision_s: 150.0

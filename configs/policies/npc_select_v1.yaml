@@ -4,13 +4,13 @@
 # the on-board lumped model with that draw, and flies the best predicted. Each parameter with its
 # reason; chosen on training seeds 0-59 (never the evaluation seeds). Evaluation seeds (nominal):
 # 0.840 [0.783, 0.884], paired against the late optimum +37 / -0; gram 0.515 (every seed falls back to
-# npc_v1.yaml, below), docs/benchmark/npc_select/.
+# npc_v1.yaml, below), studies/npc_select/.
 method: identify_select
 # The library: the late-acting study's members (60 hand-made schedules and the 60 per-seed optima of
 # training seeds 0-59, each held until 150 s). With the fitted draw, picking among all 120 is within
 # limits on 51/60 training seeds, every seed some member can fly, and 51/60 again with each seed's
 # own optimum left out (an evaluation seed has none).
-library: configs/policies/scheduled_optima_study.json
+library: scheduled_optima_study.json
 # 40 of them, in greedy-cover order on training seeds 0-59 with each seed's own optimum left out: each
 # next member the one within limits on the most seeds not yet covered (ties: on the most seeds). Why
 # 40: cross-validated on halves of the training seeds (the order built on one half, counted on the
@@ -50,4 +50,4 @@ measurement_sigmas:
 max_misfit_rms: 10.0
 # The fallback: the dumbbell predictor-corrector on the late optimum (npc_v1.yaml: nominal 0.670,
 # gram 0.515), which estimates one density scale online and corrects for it as the pass goes on.
-fallback: configs/policies/npc_v1.yaml
+fallback: npc_v1.yaml

@@ -12,7 +12,7 @@ method: identify_select
 # training seeds 0-59, each held until 150 s). With the fitted draw, picking among all 120 is within
 # limits on 51/60 training seeds, every seed some member can fly, and 51/60 again with each seed's
 # own optimum left out (an evaluation seed has none).
-library: configs/policies/scheduled_optima_study.json
+library: scheduled_optima_study.json
 # 40 of them, in greedy-cover order on training seeds 0-59 with each seed's own optimum left out: each
 # next member the one within limits on the most seeds not yet covered (ties: on the most seeds). Why
 # 40: cross-validated on halves of the training seeds (the order built on one half, counted on the
@@ -51,4 +51,4 @@ measurement_sigmas:
 max_misfit_rms: 1.05
 # The fallback: the dumbbell predictor-corrector on the late optimum (npc_v1.yaml: nominal 0.670,
 # gram 0.515), which estimates one density scale online and corrects for it as the pass goes on.
-fallback: configs/policies/npc_v1.yaml
+fallback: npc_v1.yaml

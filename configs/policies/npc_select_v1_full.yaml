@@ -10,7 +10,7 @@ method: identify_select
 # again with each seed's own optimum left out (the evaluation seeds have none). A library cut by
 # greedy cover on one half of the training seeds keeps 24-26/30 of the other half's 26 and 25
 # coverable seeds at 20 members, all at 40: the cost is linear in members, the coverage is not.
-library: configs/policies/scheduled_optima_study.json
+library: scheduled_optima_study.json
 # The fit at 150 s: every library member holds the reel until then, and by then the pass has lost
 # ~4,300 J/kg of specific energy (the density and drag coefficients are in the record).
 identify_time_s: 150.0

@@ -17,7 +17,7 @@
 # on it against 36/60 on open_loop_v1.yaml (the search's hold-ramp-hold schedule, 25 m/s from
 # 200 s, this file's base before 2026-12-18): 29/40 + 12/20 against 26/40 + 10/20. The corrector
 # only adds what the estimated density asks for.
-base_schedule: configs/policies/open_loop_v1_late_optimum.yaml
+base_schedule: open_loop_v1_late_optimum.yaml
 # The first correction at 150 s, when the base schedule's reel starts to move: before it the reel
 # holds, and the density estimate (from 110 km down) has barely started, so earlier predictions only
 # re-fly the prior. Decisions before 150 s were 36 % of the predictions and the longest ones (the

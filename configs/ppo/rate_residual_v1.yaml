@@ -6,7 +6,7 @@
 # schedule 0.58 and passive 0.47 on the same seeds. Not shipped: not flown on the evaluation seeds, one
 # training seed (the issue asks for three).
 TetherAerocapture-v1:
-  residual_schedule: configs/policies/open_loop_v1.yaml
+  residual_schedule: ../policies/open_loop_v1.yaml
   residual_scale: 0.3
   env_kwargs:
     scenario: control_benchmark_v1

@@ -7,7 +7,7 @@
 # capture 10), so no violation is worth a capture at the cap. With a budget of 0 s the multiplier can
 # only rise (a hard constraint): it reached the cap within the first 50k steps of every seed.
 TetherAerocapture-v1:
-  residual_schedule: configs/policies/open_loop_v1.yaml
+  residual_schedule: ../policies/open_loop_v1.yaml
   residual_scale: 0.3
   env_kwargs:
     scenario: control_benchmark_v1

@@ -2,7 +2,7 @@
 # sees its last 4 observations (40 s at 10 s control; frame_stack, VecFrameStack above VecNormalize):
 # the density is only observable through its effect over time (the tension's and the energy's trend).
 TetherAerocapture-v1:
-  residual_schedule: configs/policies/open_loop_v1.yaml
+  residual_schedule: ../policies/open_loop_v1.yaml
   residual_scale: 0.3
   env_kwargs:
     scenario: control_benchmark_v1

@@ -1,6 +1,6 @@
 # Control benchmark v1: the default scenario of TetherAerocapture-v1 / TetherAerocaptureDumbbell-v1.
 # Built so that closed-loop reel control has measured room: on the 200 evaluation seeds of the main
-# tier (dispersions "nominal") the per-seed ceiling (agents.ceiling: the best schedule with the draw
+# tier (dispersions "nominal") the per-seed ceiling (agents.evaluation.ceiling: the best schedule with the draw
 # known) must be >= 92 % within the working limits while the passive tether is <= 55 % and the best
 # single open-loop schedule <= 70 %. Measured numbers: configs/ceiling/ and the README.
 # What changes from control_benchmark (v0) and why:

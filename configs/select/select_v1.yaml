@@ -6,7 +6,7 @@ dispersions: nominal        # the main tier (trained on); gram is evaluated, nev
 model: lumped
 # The library: npc_select_v1's 40 members (the late-acting study's schedules in greedy-cover order),
 # so that the network learns the choice the identify-and-select policy makes by simulation.
-library: configs/policies/npc_select_v1.yaml
+library: ../policies/npc_select_v1.yaml
 sense_time_s: 150.0         # every member holds the reel until then (as npc_select)
 # Training seeds 60-499 (flown: every member on every seed), validation 0-59 (the seeds the
 # library and npc_select were chosen on; the held-out curve); the evaluation seeds are never seen.
@@ -28,7 +28,7 @@ score_clip: [-1.5, 2.0]     # the order near the limits matters, not how far pas
 # learned, and npc_v1 (the main job's predictor-corrector) flies instead. 0.03: 4x the largest
 # residual of the training seeds (0.007), a quarter of the smallest of 60 Mars-GRAM training seeds
 # (0.12; gram is never trained on, and its evaluation seeds were not looked at to set this).
-fallback: configs/policies/npc_v1.yaml
+fallback: ../policies/npc_v1.yaml
 ood_components: 10
 max_record_residual: 0.03
 # And a bound on the network's inputs: the residual gate sees the leading 10 components, the network

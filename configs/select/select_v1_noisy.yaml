@@ -13,7 +13,7 @@ dispersions: nominal        # the main tier (trained on); gram is evaluated, nev
 model: lumped
 # The library: npc_select_v1's 40 members (the late-acting study's schedules in greedy-cover order),
 # so that the network learns the choice the identify-and-select policy makes by simulation.
-library: configs/policies/npc_select_v1.yaml
+library: ../policies/npc_select_v1.yaml
 sense_time_s: 150.0         # every member holds the reel until then (as npc_select)
 # Training seeds 60-499 (flown: every member on every seed), validation 0-59 (the seeds the
 # library and npc_select were chosen on; the held-out curve); the evaluation seeds are never seen.

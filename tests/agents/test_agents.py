@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from agents.common import PRETRAINED
-from agents.evaluate import eval_seeds, evaluate, paired, wilson
-from agents.registry import make_policy
+from agents.evaluation.evaluate import eval_seeds, evaluate, paired, wilson
+from agents.evaluation.registry import make_policy
 from tether_env.envs import EVAL_SEEDS
 from tether_env.envs.aerocapture import TetherAerocaptureEnv
 from tether_env.envs.rollout import run_episode
@@ -173,7 +173,7 @@ TetherAerocaptureDumbbell-v0:
 
 
 def test_config_rejects_unknown_keys(tmp_path):
-    from agents.train import load_config
+    from agents.training.ppo import load_config
 
     cfg = tmp_path / "bad.yaml"
     cfg.write_text("TetherAerocapture-v0:\n  n_env: 4\n")
@@ -212,9 +212,9 @@ def test_shipped_agent_loads_and_evaluates(name, scenario):
     assert rows[1]["peak_tension_over_strength"] == hand["max_tension_N"] / hand_env.unwrapped.cfg.scenario.tether.strength_N
 
 
-# --- the ceiling row (agents.ceiling's per-seed results in the evaluation) -------------------------
+# --- the ceiling row (agents.evaluation.ceiling's per-seed results in the evaluation) -------------------------
 def test_ceiling_share_counts_the_ceilings_feasible_seeds_a_policy_flies():
-    from agents.evaluate import ceiling_share, ceiling_summary, table
+    from agents.evaluation.evaluate import ceiling_share, ceiling_summary, table
 
     ceiling = {s: {"seed": s, "feasible": s < 8, "reason": None if s < 8 else "escapes_however_flown"}
                for s in range(10)}
@@ -234,7 +234,7 @@ def test_evaluation_reads_the_committed_ceiling_file(tmp_path):
     """A ceiling file for the evaluated tier adds the ceiling row; a file missing a seed is an error."""
     import json as _json
 
-    from agents.evaluate import eval_seeds
+    from agents.evaluation.evaluate import eval_seeds
 
     seeds = eval_seeds(2)
     rows = [{"seed": s, "feasible": True, "reason": None} for s in seeds]
@@ -257,7 +257,7 @@ def test_ppo_policy_observes_through_the_environment_with_thermal_off(tmp_path):
 
     import yaml
 
-    from agents.policies import PPOPolicy
+    from agents.policies.ppo import PPOPolicy
     from tether_env.envs.aerocapture import TetherAerocaptureEnv
 
     run = tmp_path / "run"
@@ -284,8 +284,8 @@ def test_ppo_policy_observes_through_the_environment_with_thermal_off(tmp_path):
 def test_npc_parameter_file_is_read_and_checked(tmp_path):
     """``npc:<file.yaml>``: the benchmark's file loads with its base schedule; a bad key or value is a
     ValueError naming the file and the key."""
-    from agents.npc import NPC
-    from agents.registry import check_policy_spec
+    from agents.evaluation.registry import check_policy_spec
+    from agents.policies.npc import NPC
 
     pol = make_policy("npc:" + str(ROOT / "configs/policies/npc_v1.yaml"))
     assert isinstance(pol, NPC) and pol.name == "npc:npc_v1.yaml"
@@ -308,8 +308,8 @@ def test_npc_parameter_file_is_read_and_checked(tmp_path):
 
 
 def test_lagrangian_settings_are_validated(tmp_path):
-    from agents.lagrangian import parse
-    from agents.train import load_config
+    from agents.training.lagrangian import parse
+    from agents.training.ppo import load_config
 
     assert parse(None) is None
     assert parse({"lr": 0.1}) == {"cost_limit": 0.0, "lr": 0.1, "lambda_init": 0.0, "lambda_max": 5.0}
@@ -329,7 +329,7 @@ def test_lagrangian_penalty_and_dual_ascent():
     import gymnasium as gym
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from agents.lagrangian import CostPenaltyVecEnv
+    from agents.training.lagrangian import CostPenaltyVecEnv
 
     class Costly(gym.Env):
         observation_space = gym.spaces.Box(-1.0, 1.0, (1,))
@@ -360,12 +360,12 @@ def test_lagrangian_penalty_and_dual_ascent():
 
 
 def test_frame_stack_layout_is_vecframestacks():
-    """PPOPolicy's stack (agents.policies.push_frame) is stable-baselines3's VecFrameStack on a
+    """PPOPolicy's stack (agents.policies.ppo.push_frame) is stable-baselines3's VecFrameStack on a
     1-D observation: oldest first, zeros before the episode's first observation, cleared at a reset."""
     import gymnasium as gym
     from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack
 
-    from agents.policies import push_frame
+    from agents.policies.ppo import push_frame
 
     class Counter(gym.Env):
         observation_space = gym.spaces.Box(-100.0, 100.0, (2,))
@@ -410,7 +410,7 @@ TetherAerocaptureDumbbell-v0:
   n_eval_episodes: 2
   frame_stack: 3
 """)
-    from agents.train import train
+    from agents.training.ppo import train
 
     run = train(cfg, seed=2, out=tmp_path, progress=False, run_name="run")
     pol = make_policy(f"ppo:{run}")
@@ -439,7 +439,7 @@ TetherAerocaptureDumbbell-v0:
             e.step(e.unwrapped.command_to_action(cs[j]))
     bad = tmp_path / "bad.yaml"
     bad.write_text("TetherAerocapture-v1:\n  frame_stack: 0\n")
-    from agents.train import load_config
+    from agents.training.ppo import load_config
 
     with pytest.raises(ValueError, match=r"frame_stack: 0 is not an integer in \[1, 64\]"):
         load_config(bad)
@@ -469,7 +469,7 @@ def test_npc_on_the_drag_scheduled_plan_biases_the_member_the_table_picks(tmp_pa
     """``base_selection``: the reel holds until the table's sensing time, then the corrector's base is
     the member a DragScheduled fed the same measurements picks; a file giving both bases, or a first
     decision before the pick, is refused naming the key."""
-    from agents.scheduled import DragScheduled
+    from agents.policies.scheduled import DragScheduled
 
     pol = make_policy("npc:configs/policies/npc_scheduled_v1.yaml")
     ref = DragScheduled.from_file("configs/policies/scheduled_v1.yaml")
@@ -506,7 +506,7 @@ def test_the_held_ceiling_adds_its_row_and_column_and_is_not_taken_for_the_ceili
     ceiling, or a free one as the held ceiling, is refused."""
     import json as _json
 
-    from agents.evaluate import eval_seeds, table
+    from agents.evaluation.evaluate import eval_seeds, table
 
     seeds = eval_seeds(2)
     free, held = tmp_path / "free.json", tmp_path / "held.json"
@@ -533,7 +533,7 @@ def test_the_held_ceiling_adds_its_row_and_column_and_is_not_taken_for_the_ceili
 def test_a_ceiling_file_that_cannot_be_read_is_a_usage_error_before_any_episode(tmp_path, capsys):
     """--ceiling / --held-ceiling FILE: missing, a folder, not JSON or not per-seed rows: exit 2 with
     a message naming the flag (it was a traceback after the episodes had flown)."""
-    from agents.evaluate import main
+    from agents.evaluation.evaluate import main
 
     bad = {"missing": tmp_path / "nope.json", "folder": tmp_path, "text": tmp_path / "t.json",
            "rows": tmp_path / "r.json", "row": tmp_path / "k.json"}
@@ -545,4 +545,4 @@ def test_a_ceiling_file_that_cannot_be_read_is_a_usage_error_before_any_episode(
             with pytest.raises(SystemExit) as e:
                 main(["--policy", "passive", "--episodes", "1", flag, str(path)])
             assert e.value.code == 2
-            assert f"{flag} {path}: not a per-seed result file of agents.ceiling" in capsys.readouterr().err
+            assert f"{flag} {path}: not a per-seed result file of agents.evaluation.ceiling" in capsys.readouterr().err

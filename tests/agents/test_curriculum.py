@@ -1,11 +1,11 @@
-"""agents.curriculum: the dispersion set of each training episode, by stage."""
+"""agents.training.curriculum: the dispersion set of each training episode, by stage."""
 
 import json
 
 import numpy as np
 import pytest
 
-from agents.curriculum import Curriculum, parse
+from agents.training.curriculum import Curriculum, parse
 
 STAGES = [{"from_step": 0, "tiers": {"nominal": 1.0}}, {"from_step": 100, "tiers": {"nominal": 1, "gram": 3}}]
 
@@ -85,7 +85,7 @@ TetherAerocaptureDumbbell-v1:
     - {from_step: 128, tiers: {gram: 1}}
   eval_dispersions: [nominal, gram]
 """)
-    from agents.train import load_config, train
+    from agents.training.ppo import load_config, train
 
     run = train(cfg, seed=1, out=tmp_path, progress=False, run_name="run")
     hist = json.loads((run / "evaluations.json").read_text())

@@ -7,9 +7,9 @@ to the last bit. Only ``wall_s`` (how long it took) differs."""
 import numpy as np
 import pytest
 
-from agents.evaluate import eval_seeds, evaluate, main
-from agents.policies import PPOPolicy, mlp_actions
-from agents.registry import make_policy
+from agents.evaluation.evaluate import eval_seeds, evaluate, main
+from agents.evaluation.registry import make_policy
+from agents.policies.ppo import PPOPolicy, mlp_actions
 from tether_env.envs.aerocapture import TetherAerocaptureEnv
 from tether_env.envs.rollout import run_episodes
 from tether_env.envs.vector import TetherAerocaptureVectorEnv
@@ -149,7 +149,7 @@ class _WaitThenReelIn(Policy):
 
 
 def test_a_chunk_flies_the_policies_that_cannot_share_lanes_per_episode():
-    from agents.evaluate import _worker, fly_chunk
+    from agents.evaluation.evaluate import _worker, fly_chunk
 
     seeds = eval_seeds(3)
     pol = _WaitThenReelIn()

@@ -5,7 +5,7 @@ open-loop ones, and bad flags are usage errors before anything flies."""
 
 import pytest
 
-from agents.evaluate import evaluate, main
+from agents.evaluation.evaluate import evaluate, main
 
 SCENARIO = "control_benchmark_v1"
 POLICIES = ["passive", "ppo:agents/pretrained/ppo_rate_lumped", "select:agents/pretrained/select_v1",
@@ -49,7 +49,7 @@ def test_bad_sensor_flags_are_usage_errors(argv, match, capsys):
 
 
 def test_the_flight_fit_weighs_its_residuals_by_the_environments_flight_sigmas():
-    from agents.npc import NPC
+    from agents.policies.npc import NPC
     from tether_env.envs.sensors import FLIGHT_SIGMAS
 
     pol = NPC.from_file("configs/policies/npc_select_v1_flight.yaml")

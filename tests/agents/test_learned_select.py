@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.evaluate import evaluate
-from agents.learned_select import MLP, LearnedSelect, features
-from agents.npc import NPC
-from agents.registry import make_policy
-from agents.select_data import RECORD_KEYS, fly_dataset, held_records, member_knots
-from agents.train_select import load_config, main
+from agents.evaluation.evaluate import evaluate
+from agents.evaluation.registry import make_policy
+from agents.policies.learned_select import MLP, LearnedSelect, features
+from agents.policies.npc import NPC
+from agents.policies.select_data import RECORD_KEYS, fly_dataset, held_records, member_knots
+from agents.training.select import load_config, main
 from tether_env.envs.aerocapture import TetherAerocaptureEnv
 from tether_env.envs.rollout import run_episode
 
@@ -38,7 +38,7 @@ def _policy(members, scores, n_steps=150, every=10, **kw):
 
 def test_the_data_are_the_flown_verdicts(tmp_path):
     """Three members on training seeds 0 and 3: the verdicts are the study matrix's (flown there by
-    agents.fit_scheduled on the same draws), the file resumes without flying again."""
+    agents.design.fit_scheduled on the same draws), the file resumes without flying again."""
     study = json.load(open(STUDY))
     idx = [84, 64, 50]
     out = tmp_path / "d.npz"
@@ -51,7 +51,7 @@ def test_the_data_are_the_flown_verdicts(tmp_path):
 
 def test_the_episode_hands_the_policy_the_training_record():
     """What the policy has recorded at the pick (flown by run_episode, one episode) is bit for bit
-    the held record agents.select_data trains on (flown as a lane of the vector env)."""
+    the held record agents.policies.select_data trains on (flown as a lane of the vector env)."""
     pol = _policy(_family()[84:85], [0.0])
     run_episode(TetherAerocaptureEnv(scenario=SCN, dispersions="nominal"), pol, seed=7)
     assert np.array_equal(np.asarray(pol.history), held_records(SCN, "nominal", [7], 150.0)[0])
@@ -173,23 +173,6 @@ def test_a_longer_data_file_gives_its_first_seeds_without_flying(tmp_path):
     assert np.array_equal(first["records"][0], d["records"][0])
 
 
-def test_the_noise_study_at_level_zero_is_the_evaluation():
-    """The study reads a pick's verdict off the flown library matrix: with no noise its count is the
-    evaluation's own (agents.evaluate flew the shipped selector on the same 200 seeds)."""
-    from agents.select_noise import study
-
-    res = study(SHIPPED, "configs/select/select_v1.yaml", levels=[0.0], draws=1, retrain=False, progress=False)
-    rows = json.load(open("docs/benchmark/learned_select/nominal.json"))["rows"]["select:runs/select/seed1"]
-    assert res["rows"][0]["shipped_mean"] == np.mean([r["within_limits"] for r in rows])
-
-
-def test_noise_has_the_flight_like_sigmas():
-    from agents.select_noise import FLIGHT_SIGMAS, noisy
-
-    x = noisy(np.zeros((400, 150, len(RECORD_KEYS))), RECORD_KEYS, 0.5, np.random.default_rng(0))
-    assert np.allclose(x.std(axis=(0, 1)), [0.5 * FLIGHT_SIGMAS[k] for k in RECORD_KEYS], rtol=0.02)
-
-
 def test_noise_augment_is_checked(tmp_path):
     p = tmp_path / "c.yaml"
     p.write_text("scenario: control_benchmark_v1\nlibrary: x\ntrain_seeds: [0, 4]\nval_seeds: [4, 6]\n"
@@ -218,7 +201,7 @@ def test_a_cache_of_other_flights_is_an_error_not_reused(tmp_path):
 def test_a_member_must_hold_through_the_flown_knot():
     """Sensing at 160 s: a member starting at 160 s is flown from the knots, whose ramp to 200 s
     starts at 150 s, so it does not hold until the pick."""
-    from agents.select_data import check_holds
+    from agents.policies.select_data import check_holds
 
     with pytest.raises(ValueError, match="flown knots"):
         check_holds([[[160.0, 0.0], [200.0, 10.0]]], 160.0)
@@ -255,13 +238,7 @@ def test_a_run_directory_without_its_config_is_refused(tmp_path):
 
 
 def test_the_clis_refuse_bad_input_with_an_error_line(tmp_path, capsys):
-    from agents.select_noise import main as noise_main
-
     bad = tmp_path / "c.yaml"
     bad.write_text("a: [1,\n")
     assert main(["--config", str(bad), "--out", str(tmp_path / "r")]) == 2
     assert "not YAML" in capsys.readouterr().err
-    assert noise_main(["--run", str(tmp_path), "--no-retrain"]) == 2
-    assert "model.npz" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        noise_main(["--npc-select", "500"])

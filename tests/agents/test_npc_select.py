@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from agents.npc import NPC
-from agents.npc_select import IdentifySelect
+from agents.policies.npc import NPC
+from agents.policies.npc_select import IdentifySelect
 from tether_env.envs.aerocapture import TetherAerocaptureEnv
 from tether_env.envs.rollout import run_episode
 from tether_env.scenario import load_scenario
@@ -121,7 +121,7 @@ def test_the_shipped_file_loads():
 def test_lane_overrides_fly_as_an_env_made_with_them():
     """BatchFlyer.fly's per-lane overrides give the numbers of a flyer made with those overrides, and
     a lane that finished early is not disturbed by the others flying on (lanes of unequal length)."""
-    from agents.ceiling import KNOT_TIMES, BatchFlyer
+    from agents.evaluation.ceiling import KNOT_TIMES, BatchFlyer
 
     fam = _family()
     ov = {"atmosphere.density_scale": 1.07, "probe.drag_coefficient": 0.97}

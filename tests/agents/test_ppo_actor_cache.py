@@ -53,7 +53,7 @@ def test_cached_actor_is_the_agent(tmp_path, monkeypatch):
 
 
 def test_cached_actor_flies_without_stable_baselines3():
-    code = ("import sys; from agents.policies import PPOPolicy; p = PPOPolicy(%r); "
+    code = ("import sys; from agents.policies.ppo import PPOPolicy; p = PPOPolicy(%r); "
             "import numpy as np; p.actions(np.zeros((1, p._obs_dim * p.n_stack), dtype=np.float32)); "
             "print('stable_baselines3' in sys.modules, 'torch' in sys.modules)") % RUN
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # fills the cache if needed

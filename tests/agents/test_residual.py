@@ -1,4 +1,4 @@
-"""agents.residual: residual RL on a base plan, an open-loop schedule or the drag-scheduled selection.
+"""agents.policies.residual: residual RL on a base plan, an open-loop schedule or the drag-scheduled selection.
 
 What must hold: a zero residual flies the base plan (its mean over each control step); a policy base
 starts fresh with every episode, SB3's auto-reset included; an agent trained on a policy base flies a
@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents.registry import make_policy
-from agents.residual import ResidualBase, base_to_action, load_residual, schedule_mean
-from agents.scheduled import DragScheduled
+from agents.evaluation.registry import make_policy
+from agents.policies.residual import ResidualBase, base_to_action, load_residual, schedule_mean
+from agents.policies.scheduled import DragScheduled
 from tether_env.envs.aerocapture import TetherAerocaptureEnv
 from tether_env.envs.core import command_to_action_value
 
@@ -48,7 +48,7 @@ def test_zero_residual_flies_the_drag_scheduled_plan_and_each_episode_starts_fre
     """Two SB3 lanes flown with a zero residual through an auto-reset: every command the wrapper sends
     is the plan's step mean of a DragScheduled reset at that lane's episode start and fed the same
     measurements (so the pick of the second episode is that episode's own)."""
-    from agents.residual import ResidualVecEnv
+    from agents.policies.residual import ResidualVecEnv
     from tether_env.envs.sb3 import TetherAerocaptureSB3VecEnv
 
     res = load_residual({"residual_policy": SCHEDULED, "residual_scale": 0.3})
@@ -100,7 +100,7 @@ TetherAerocaptureDumbbell-v0:
   n_eval_episodes: 2
   frame_stack: 2
 """)
-    from agents.train import train
+    from agents.training.ppo import train
 
     run = train(cfg, seed=1, out=tmp_path, progress=False, run_name="run")
     assert (run / "scheduled_v1.yaml").is_file()  # the run keeps the plan it learnt on

@@ -7,8 +7,8 @@ import re
 import numpy as np
 import pytest
 
-from agents.fit_scheduled import fit
-from agents.scheduled import DragScheduled
+from agents.design.fit_scheduled import fit
+from agents.policies.scheduled import DragScheduled
 from tether_env.scenario import load_scenario
 
 FAMILY = [[[150.0, 0.0], [200.0, 40.0]], [[150.0, 0.0], [200.0, 25.0]], [[300.0, 0.0], [350.0, 25.0]]]
@@ -85,7 +85,7 @@ def test_bad_file_names_the_key(tmp_path):
 
 
 def test_the_shipped_table_is_the_fit_of_its_stored_study():
-    """configs/policies/scheduled_v1.yaml is what agents.scheduled's fit makes of the study stored
+    """configs/policies/scheduled_v1.yaml is what agents.policies.scheduled's fit makes of the study stored
     beside it (training seeds 0-59): the table is reproducible without re-flying the family."""
     import json
 
@@ -100,7 +100,7 @@ def test_the_shipped_table_is_the_fit_of_its_stored_study():
 
 
 def test_robust_score_orders_infeasible_above_feasible_and_feasible_by_smallest_margin():
-    from agents.fit_scheduled import MARGIN_SCALES, robust_score
+    from agents.design.fit_scheduled import MARGIN_SCALES, robust_score
 
     bad = {"feasible": False, "violation": 0.02}
     near = {"feasible": True, "violation": 0.0, "margin_tension": 0.01, "margin_apoapsis": 0.6, "margin_temperature": 0.05}
@@ -113,7 +113,7 @@ def test_robust_score_orders_infeasible_above_feasible_and_feasible_by_smallest_
 def test_a_per_seed_late_optimum_holds_until_the_sensing_time_and_flies_as_a_family_member():
     """optimum_members: the member starts at (sense time, 0 m/s), so DragScheduled accepts it, and
     flown back through the study (extend_study) it is what the search found on its own seed."""
-    from agents.fit_scheduled import extend_study, optimum_members, study
+    from agents.design.fit_scheduled import extend_study, optimum_members, study
 
     opt = optimum_members([3], 150.0, budget=21, progress=False)[0]  # the structured starts only
     assert opt["member"][0] == [150.0, 0.0] and opt["episodes"] == 21
@@ -131,7 +131,7 @@ def test_the_shipped_late_optimum_schedule_is_the_best_member_of_its_stored_stud
     import json
 
     from agents.common import ROOT
-    from agents.fit_scheduled import best_member, write_best_member
+    from agents.design.fit_scheduled import best_member, write_best_member
     from tether_env.policies import Schedule
 
     result = json.loads((ROOT / "configs/policies/scheduled_optima_study.json").read_text())
@@ -150,16 +150,16 @@ def test_the_shipped_late_optimum_schedule_is_the_best_member_of_its_stored_stud
 
 @pytest.mark.parametrize("name", ["optima_sense0.json", "optima_sense100.json"])
 def test_the_stored_late_action_study_flies_back(name):
-    """docs/benchmark/late_action (python -m agents.fit_scheduled --optima-only): each file's count is
+    """studies/late_action (python -m agents.fit_scheduled --optima-only): each file's count is
     its per-seed verdicts, every optimum holds the reel until the file's sensing time, and a feasible
     and an infeasible seed's optimum, flown again, get the stored verdict and score."""
     import json
 
-    from agents.ceiling import KNOT_TIMES, BatchFlyer
     from agents.common import ROOT
-    from agents.fit_scheduled import robust_score
+    from agents.design.fit_scheduled import robust_score
+    from agents.evaluation.ceiling import KNOT_TIMES, BatchFlyer
 
-    d = json.loads((ROOT / "docs/benchmark/late_action" / name).read_text())
+    d = json.loads((ROOT / "studies/late_action" / name).read_text())
     optima = d["optima"]
     assert [o["seed"] for o in optima] == list(range(d["seeds"])) and sum(o["feasible"] for o in optima) == d["feasible"]
     assert all(o["member"][0] == [max(d["sense_time_s"], 0.0), 0.0] for o in optima)
@@ -183,7 +183,7 @@ def test_the_stored_late_action_study_flies_back(name):
 ])
 def test_optima_only_refuses_what_it_would_ignore_or_cannot_do(tmp_path, capsys, args, match):
     """--optima-only: bad flags end in a usage error naming the flag before any episode is flown."""
-    from agents.fit_scheduled import main
+    from agents.design.fit_scheduled import main
 
     with pytest.raises(SystemExit) as exc:
         main(["--optima-only", str(tmp_path / "o.json"), *args])
@@ -192,7 +192,7 @@ def test_optima_only_refuses_what_it_would_ignore_or_cannot_do(tmp_path, capsys,
 
 
 def test_optima_only_refuses_a_directory(tmp_path, capsys):
-    from agents.fit_scheduled import main
+    from agents.design.fit_scheduled import main
 
     with pytest.raises(SystemExit):
         main(["--optima-only", str(tmp_path), "--optima-budget", "5"])

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents.ceiling import BatchFlyer, optimize_seed, structured_starts
+from agents.evaluation.ceiling import BatchFlyer, optimize_seed, structured_starts
 from tether_env.envs.aerocapture import TetherAerocaptureEnv
 from tether_env.envs.open_loop import fly
 
@@ -93,7 +93,7 @@ def test_the_committed_optima_closest_to_the_limit_are_converged(envs):
     optimiser pushed onto the limit) read the same peak at the fine step, within 0.5 %."""
     import json
 
-    from agents.evaluate import ceiling_file
+    from agents.evaluation.evaluate import ceiling_file
 
     rows = json.loads(ceiling_file("control_benchmark_v1", "nominal", "lumped").read_text())["rows"]
     picks = sorted((r for r in rows if r["feasible"]), key=lambda r: r["best"]["margin_tension"])[:3]
@@ -146,7 +146,7 @@ def test_the_committed_ceiling_still_holds():
     must reproduce their recorded peak tension and verdict exactly (else rerun agents.ceiling)."""
     import json
 
-    from agents.evaluate import ceiling_file
+    from agents.evaluation.evaluate import ceiling_file
 
     path = ceiling_file("control_benchmark_v1", "nominal", "lumped")
     rows = json.loads(path.read_text())["rows"]
@@ -197,11 +197,11 @@ def test_v0_keeps_its_end_of_step_tension_check():
 
 def test_a_stale_ceiling_file_is_refused(tmp_path):
     """A ceiling computed for another version of the benchmark (another density width, tension check
-    or scenario key) would compare policies with feasibility on other draws: agents.evaluate refuses it."""
+    or scenario key) would compare policies with feasibility on other draws: agents.evaluation.evaluate refuses it."""
     import json
 
-    from agents.ceiling import benchmark_fingerprint
-    from agents.evaluate import ceiling_file, check_ceiling
+    from agents.evaluation.ceiling import benchmark_fingerprint
+    from agents.evaluation.evaluate import ceiling_file, check_ceiling
 
     path = ceiling_file("control_benchmark_v1", "nominal", "lumped")
     check_ceiling(path, "control_benchmark_v1", "nominal", "lumped")  # the committed file is current
@@ -223,9 +223,9 @@ def test_revalidate_restamps_only_when_no_verdict_changes(tmp_path):
     import copy
     import json
 
-    from agents.ceiling import revalidate
     from agents.common import benchmark_fingerprint, benchmark_snapshot
-    from agents.evaluate import ceiling_file
+    from agents.evaluation.ceiling import revalidate
+    from agents.evaluation.evaluate import ceiling_file
 
     data = json.loads(ceiling_file("control_benchmark_v1", "nominal", "lumped").read_text())
     feasible = [r for r in data["rows"] if r["feasible"]][:2]
@@ -269,7 +269,7 @@ def test_the_held_ceiling_never_flies_the_reel_before_its_hold_time():
     """``--hold-until-s``: every schedule the search tries is zero at the knots up to the hold time
     (the structured starts zeroed, CMA-ES on the free knots), its row says so, a warm schedule that
     does not hold is not flown, and a hold that is not a knot time is refused with the allowed ones."""
-    from agents.ceiling import held_knots
+    from agents.evaluation.ceiling import held_knots
 
     thin = BatchFlyer("control_benchmark_v1", "none", overrides={"atmosphere.density_scale": 0.4})
     flown = []
@@ -299,7 +299,7 @@ def test_the_committed_held_ceiling_holds_the_reel_and_still_holds():
     ceiling calls infeasible (a held schedule is a schedule)."""
     import json
 
-    from agents.evaluate import ceiling_file, ceiling_hold_s, check_ceiling, held_ceiling_file
+    from agents.evaluation.evaluate import ceiling_file, ceiling_hold_s, check_ceiling, held_ceiling_file
 
     path = held_ceiling_file("control_benchmark_v1", "nominal", "lumped")
     check_ceiling(path, "control_benchmark_v1", "nominal", "lumped")

@@ -21,7 +21,7 @@ from tether_env.scenario import load_scenario
 
 
 def test_eval_index_is_the_position_in_the_evaluation_seed_list():
-    from agents.evaluate import eval_seeds
+    from agents.evaluation.evaluate import eval_seeds
 
     assert [eval_index(s) for s in eval_seeds(250)] == list(range(250))
     assert eval_index(EVAL_SEEDS[7]) == 7

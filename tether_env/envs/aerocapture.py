@@ -27,7 +27,7 @@ def is_eval_seed(seed) -> bool:
 
 def eval_index(seed) -> int | None:
     """k for the k-th evaluation seed ``EVAL_SEED_BASE + k`` (:data:`EVAL_SEEDS`, continued past its
-    end as ``agents.evaluate.eval_seeds`` does); None for a training seed or no seed. A reset with
+    end as ``agents.evaluation.evaluate.eval_seeds`` does); None for a training seed or no seed. A reset with
     the k-th evaluation seed flies Mars-GRAM profile k under ``dispersions="gram"``."""
     return int(seed) - EVAL_SEED_BASE if is_eval_seed(seed) else None
 
@@ -248,7 +248,7 @@ class TetherAerocaptureEnv(gym.Env):
       limit 90 % of the strength, the density's sigma of ln 0.10 in the main tier, the tension
       limits read the control step's peak over every integration step (``mission.tension_check:
       peak``) at step_fraction 0.125, so that the constraint does not depend on the integrator step),
-      with a measured per-seed ceiling (``agents.ceiling``; ``configs/ceiling/``, 0.935 on the main
+      with a measured per-seed ceiling (``agents.evaluation.ceiling``; ``configs/ceiling/``, 0.935 on the main
       tier) and the ``hard`` and ``gram`` (Mars-GRAM) dispersion tiers. Default physics: the
       tether's drag area from its unstrained length (docs/physics.md).
     - v0: initial release (lumped and dumbbell models, rate and tension reel commands, constraint

@@ -442,7 +442,7 @@ class Batch:
         self._status = np.zeros(n, dtype=np.int64)
         self._tuner = ThreadTuner()
         #: None, or a callable ``lane -> dispersion set name`` asked at every reset which set the
-        #: lane's new episode draws from (a training curriculum, agents.curriculum); None: cfg's
+        #: lane's new episode draws from (a training curriculum, agents.training.curriculum); None: cfg's
         self.tier_chooser = None
 
     # --- lanes ---------------------------------------------------------------------------------

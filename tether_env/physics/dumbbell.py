@@ -393,7 +393,7 @@ def fly_rate_schedule(y, t0, horizon, chunk, n_sub, sched_t, sched_v, bias, lo, 
     (piecewise linear, knots ``sched_t`` s / ``sched_v`` m/s) at the chunk's middle plus ``bias``,
     within [``lo``, ``hi``]; until ``t0 + horizon`` or, once the centre of mass is outbound, until the
     probe is above ``exit_alt_m``. A predictor-corrector's fast prediction of a pass
-    (:mod:`agents.npc`), compiled: the same operations as the Python loop it replaces.
+    (:mod:`agents.policies.npc`), compiled: the same operations as the Python loop it replaces.
 
     Returns (status, largest spring tension at the chunks' ends, N): status 0 flown, 1 the state
     went non-finite, 2 the probe reached the ground."""
