@@ -13,7 +13,7 @@ Figures (wall clock, best of ``--repeats``):
 * the first vector step in a fresh process (``--fresh``): the kernels loaded from the on-disk cache
   (:mod:`tether_env.physics._jit`), beside the same process with an empty cache (full compile).
 
-Targets (issue 5): one lumped env >= 2000 steps/s; the vector env at 32 lanes >= 1.5x the loop.
+Targets: one lumped env >= 2000 steps/s; the vector env at 32 lanes >= 1.5x the loop.
 Actions are a fixed random sequence in [-0.3, 0.3] (a gentle reel that keeps episodes full length);
 lanes autoreset. The development machine is shared: run it on an idle machine for the README, with
 ``NUMBA_NUM_THREADS`` at the cores you want to use.
@@ -182,7 +182,7 @@ def main(argv=None) -> int:
             v0, _ = bench_vector(env_id, best[1], n_vec, repeats, args.scenario, EVERY_STAGE, loop=False)
             print(f"{env_id:30s} every-stage thermal baseline: single {sps0:8.0f} steps/s (default {sps / sps0:.2f}x), "
                   f"{best[1]} lanes {v0:8.0f} env-steps/s (default {best[0] / v0:.2f}x)")
-            targets.append(f"vector env >= 40000 env-steps/s at its best lane count (issue 15): "
+            targets.append(f"vector env >= 40000 env-steps/s at its best lane count: "
                            f"{'met' if best[0] >= 40000 else 'MISSED'} ({best[0]:.0f} at {best[1]} lanes); "
                            f"single env not slower than the every-stage baseline: "
                            f"{'met' if sps >= sps0 else 'MISSED'} ({sps / sps0:.2f}x)")

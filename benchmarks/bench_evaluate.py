@@ -7,7 +7,7 @@ seeds of the main tier (``--seeds`` evaluation seeds: every fifth of the first f
 to spread the draws):
 
 * **apart**: each policy's seeds as the lanes of its own vector environment, one policy after the
-  other (:func:`tether_env.envs.rollout.run_episodes`, the evaluation before 2026-12-23);
+  other (:func:`tether_env.envs.rollout.run_episodes`, the earlier evaluation path);
 * **shared**: all the policies in one vector environment, each seed's policies on one lane while
   they command the same (:func:`tether_env.envs.rollout.run_shared`, the evaluation now).
 

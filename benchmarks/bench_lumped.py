@@ -17,7 +17,7 @@ The pass is timed by each scheme in the same run: the default thermal multirate 
 velocity Verlet (``integrator.method: verlet``).
 
 Acceptance targets: jitted RHS >= 50x faster than numpy; the 600 s paper_thermal pass >= 12000x real
-time at the default settings (issue 15; the accuracy is asserted by tests/physics/test_integrators.py).
+time at the default settings (the accuracy is asserted by tests/physics/test_integrators.py).
 Every time is the best of several repeats; CPU (process) time is reported beside wall time because
 the development machine is shared. Run with OPENBLAS_NUM_THREADS=1 to keep numpy's BLAS
 threads from spinning beside the kernel.
@@ -69,7 +69,7 @@ def bench_rhs(name, model, quick):
     n, nm = model.n, model.n_max
     p, atm, tp, dp, cmd = model.p, model.atm, model.tp, model.dp, model.cmd
     dydt, ten, flux = np.zeros(model.n_state), np.empty(nm - 1), np.empty((nm - 1, 6))
-    ws = lm.make_scratch(nm)
+    ws = lm.make_workspace(nm)
     calls = 20_000 if quick else 200_000
     _rhs_loop(y, p, atm, tp, dp, cmd, dydt, ten, flux, ws, 10)  # compile / warm up
     w, c = _best(lambda: _rhs_loop(y, p, atm, tp, dp, cmd, dydt, ten, flux, ws, calls), 5)
@@ -147,7 +147,7 @@ def main():
           f"(the baseline, same run); velocity Verlet at its default step {xv / xe:.2f}x")
     print("targets: RHS >= 50x numpy: "
           f"{'met' if min(n0 / k0, n1 / k1) >= 50 else 'MISSED'} ({n0 / k0:.0f}x off, {n1 / k1:.0f}x on); "
-          f"paper_thermal pass >= 12000x real time (issue 15): {'met' if x1 >= 12000 else 'MISSED'} "
+          f"paper_thermal pass >= 12000x real time: {'met' if x1 >= 12000 else 'MISSED'} "
           f"({x1:.0f}x; every stage {xe:.0f}x; thermal off {x0:.0f}x)")
 
 

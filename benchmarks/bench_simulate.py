@@ -15,9 +15,9 @@ For each scenario, all measured in the same process, interleaved, best of severa
 * **simulate("name")**: the same call from the scenario's name (adds reading the YAML files);
 * **per-sample Python recording**: the same call with the model's compiled kernels taken away, so
   ``simulate`` records one sample at a time through ``model.diagnostics`` (the recording before
-  issue 15, and the path of models without kernels).
+  and the path of models without kernels).
 
-Each figure is printed beside the kernel's (ratio) with its multiple of real time. Target (issue 15):
+Each figure is printed beside the kernel's (ratio) with its multiple of real time. Target:
 ``simulate`` within 1.2x of the kernel for ``paper_thermal`` (checked against the interval-by-interval
 kernel, the same physics; the one-call ratio is printed beside it). CPU (process) time is printed beside
 wall time because the development machine is shared. Run with OPENBLAS_NUM_THREADS=1 and

@@ -6,6 +6,7 @@ derandomized, so a CI run draws the same examples every time; ``dev`` (the defau
 examples, remembered in the local example database; ``long``: 20x the examples, for fuzzing by hand.
 """
 
+import functools
 import os
 
 import pytest
@@ -19,12 +20,17 @@ settings.register_profile("long", deadline=None, max_examples=2000)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev"))
 
 
-@pytest.fixture(scope="session")
+@functools.cache
+def _calibrated():
+    return load_scenario("paper_calibrated")  # a frozen scenario: one load serves every test
+
+
+@pytest.fixture
 def calibrated():
-    return load_scenario("paper_calibrated")
+    return _calibrated()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture
 def vacuum(calibrated):
     """The calibrated scenario with no atmosphere: only gravity and the tether act."""
     return calibrated.replace(**{"atmosphere.density_scale": 0.0})

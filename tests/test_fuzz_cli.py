@@ -1,4 +1,4 @@
-"""Fuzz test of the CLI and the scenario layer (issue 16, acceptance): hypothesis over ``--set``
+"""Fuzz test of the CLI and the scenario layer: hypothesis over ``--set``
 values, whole YAML scenario documents and schedule files. Whatever the input, ``simulate --json``
 either exits 0 with valid JSON (no NaN) or exits 2 with a message that names the key or the file;
 it never raises (a traceback would fail the test).

@@ -1,4 +1,4 @@
-"""Issue 16 (reliability) for the scenario layer, the CLI and the studies: every item's reproduction
+"""Reliability of the scenario layer, the CLI and the studies: every item's reproduction
 from the issue, now with the right behaviour. The env items are in tests/envs/test_reliability_env.py,
 the physics items in tests/physics/test_reliability_physics.py, the fuzz test in tests/test_fuzz_cli.py."""
 
@@ -31,7 +31,7 @@ simulate_mod = importlib.import_module("tether_env.simulate")  # the module (tet
 
 
 
-# --- item 4: studies never lose finished work ----------------------------------------------------
+# --- studies never lose finished work -----------------------------------------------------------------
 def test_sweep_records_failed_points_as_rows_and_keeps_the_others(tmp_path, capsys):
     """A grid point whose start cannot be built (a spin too fast for the tether) is a row with its
     error; the other points still run and every row is in the CSV."""
@@ -149,7 +149,7 @@ def test_sigterm_keeps_finished_rows_and_stops_the_workers(tmp_path, workers, si
     assert not alive, alive
 
 
-# --- item 5: corridor ------------------------------------------------------------------------------
+# --- corridor -----------------------------------------------------------------------------------------
 @pytest.mark.parametrize("tol", ["0", "-1", "nan", "inf"])
 def test_corridor_tol_must_be_positive_finite(tol, capsys):
     rc, _, err = run_cli(capsys, ["corridor", "paper_calibrated", "--range", "3650", "3670", "--tol", tol])
@@ -183,7 +183,7 @@ def test_corridor_api_rejects_bad_tol_and_bisection_is_bounded(monkeypatch):
     assert res.lower == pytest.approx(3655.0, abs=1e-9) and res.upper == pytest.approx(3662.0, abs=1e-9)
 
 
-# --- item 6: starts below the surface, JSON, within limits -----------------------------------------
+# --- starts below the surface, JSON, within limits ----------------------------------------------------
 def test_start_inside_the_planet_is_rejected(capsys):
     with pytest.raises(ScenarioError, match="approach.initial_radius_km.*surface"):
         load_scenario("paper_table1", {"approach.eccentricity": 1.5, "approach.initial_radius_km": 3200})
@@ -221,7 +221,7 @@ def test_an_impact_is_never_within_limits():
     assert s["within_limits"] is False and s["captured_within_limits"] is False
 
 
-# --- item 10: validation gaps ----------------------------------------------------------------------
+# --- validation gaps ----------------------------------------------------------------------------------
 def _scenario_file(tmp_path, text, name="s.yaml"):
     p = tmp_path / name
     p.write_text(text) if isinstance(text, str) else p.write_bytes(text)
@@ -293,7 +293,7 @@ def test_valid_schedules_still_load(tmp_path):
     assert len(shipped.x) >= 2
 
 
-# --- item 11: simulate --out refuses a non-empty folder --------------------------------------------
+# --- simulate --out refuses a non-empty folder --------------------------------------------------------
 def test_simulate_out_refuses_a_non_empty_folder_unless_overwrite(tmp_path, capsys):
     out = tmp_path / "run"
     out.mkdir()
@@ -310,7 +310,7 @@ def test_simulate_out_refuses_a_non_empty_folder_unless_overwrite(tmp_path, caps
     assert strict_json((out / "summary.json").read_text())["model"] == "rigid"
 
 
-# --- item 12: silent acceptance --------------------------------------------------------------------
+# --- silent acceptance --------------------------------------------------------------------------------
 def test_only_a_bare_name_falls_back_to_the_shipped_scenarios(capsys):
     rc, _, err = run_cli(capsys, ["simulate", "no/such/dir/paper_table1.yaml"])
     assert rc == 2 and "no/such/dir/paper_table1.yaml" in err
@@ -344,7 +344,7 @@ def test_sweep_argument_combinations(capsys):
                       executor="serial", overrides=FAST)
 
 
-# --- item 13: recorded-output guard ----------------------------------------------------------------
+# --- recorded-output guard ----------------------------------------------------------------------------
 class _StopAfterFirst(Exception):
     pass
 
@@ -376,7 +376,7 @@ def test_cli_json_outputs_are_strict_json(capsys):
     assert rc == 0 and strict_json(out)["param"] == "approach.initial_radius_km"
 
 
-# --- item 9: agents.evaluation.evaluate arguments -------------------------------------------------------------
+# --- agents.evaluation.evaluate arguments -------------------------------------------------------------
 @pytest.mark.parametrize("argv, fragment", [
     (["--policy", "passive", "--episodes", "-3"], "--episodes"),
     (["--policy", "passive", "--episodes", "0"], "--episodes"),

@@ -83,7 +83,7 @@ from pathlib import Path
 # numba's OpenMP threading layer (GNU libgomp here) beside other busy processes: with libgomp's
 # default wait policy a thread that reaches a parallel region's barrier first spins for the others,
 # burning a core another process needs. PASSIVE idle threads sleep (when the batches ran in this
-# process beside a pool, 2026-12-18: the v1 main job 94 s wall and 186 CPU-s against 107 s and 215
+# process beside a pool: the v1 main job 94 s wall and 186 CPU-s against 107 s and 215
 # CPU-s). The pool's workers now run one thread each (_init_worker); an in-process evaluation
 # (--workers 1) still runs parallel kernels. Read when libgomp loads (the first parallel kernel
 # call, after this); the pool's workers inherit it; a value the user set stands.
@@ -339,7 +339,7 @@ def _init_worker() -> None:
     """A pool worker runs one thread of numba and of BLAS: the workers are the parallelism (one per
     core). With OpenBLAS's own threads the PPO agents' small matrix products spin-waited on the
     other worker's core: the v1 main job took 144 s and 268 CPU-s against 87 s and 162 CPU-s
-    (2026-12-23, 2 cores)."""
+    (2 cores)."""
     import numba
     from threadpoolctl import threadpool_limits
 

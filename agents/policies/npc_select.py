@@ -2,7 +2,7 @@
 episode's draw from what the spacecraft measured, then *predicts* every schedule of a library on
 the on-board model with that draw and flies the best (rate mode).
 
-Why this shape (measured on training seeds, issue 14's notes): the per-seed optima are narrow (the
+Why this shape (measured on training seeds): the per-seed optima are narrow (the
 optimum of the nearest other draw flies 38-42 of 60 seeds), so no reading of the density alone
 maps to a schedule; but a library of 120 schedules holds one within limits for 51 of 60 seeds
 without the seed's own optimum, and the lumped model started from the right state with the right

@@ -9,7 +9,7 @@ engineer builds when the dominant dispersion (the atmosphere's density, the drag
 up early in the pass as one number, the drag the vehicle has felt, and the corridor's answer to
 that number has been tabulated beforehand with the full model.
 
-Why this family (measured on training seeds 0-39, issue 14's notes): on the 14 seeds that no
+Why this family (measured on training seeds 0-39): on the 14 seeds that no
 hold-ramp-hold level (t_on 150 or 200 s) flies within limits, the per-seed optimum (the ceiling's
 CMA-ES, 240 episodes) is within limits on 12 with the whole schedule free and on 11 with its first
 100 s fixed at zero (the reel holds until the drag is sensed): acting late costs little. The late

@@ -12,7 +12,7 @@
    every ``feature_every_s`` s, less the nominal draw's record, projected on the training
    features' ``input_components`` leading principal components and whitened: eight dispersed
    numbers make the 90 features, and the network learns the pick from those directions far better
-   than from all 90, 0.83 against 0.75 of the validation seeds in a scratch study on 220 training
+   than from all 90, 0.83 against 0.75 of the validation seeds in a study on 220 training
    seeds) to every member's robust score,
    clipped to ``score_clip`` (what matters is the order near the limits, not how far past them a
    member fails), mean squared error, weight decay.

@@ -15,7 +15,7 @@
 # optimum of training seed 24 (open_loop_v1_late_optimum.yaml: hold to 150 s, 6-19 m/s through the
 # pulse, reel in after 400 s; 42/60 training seeds alone). On training seeds 0-59 this file flies 41/60
 # on it against 36/60 on open_loop_v1.yaml (the search's hold-ramp-hold schedule, 25 m/s from
-# 200 s, this file's base before 2026-12-18): 29/40 + 12/20 against 26/40 + 10/20. The corrector
+# 200 s, this file's earlier base): 29/40 + 12/20 against 26/40 + 10/20. The corrector
 # only adds what the estimated density asks for.
 base_schedule: open_loop_v1_late_optimum.yaml
 # The first correction at 150 s, when the base schedule's reel starts to move: before it the reel
@@ -49,7 +49,7 @@ limiter_gain_m_s: 100.0
 n_grid: 5
 n_refine: 2
 # The on-board dumbbell: RK4 at 0.8 s and 5 drag elements. On training seeds 0-59 every verdict is
-# the one of 0.4 s / 10 elements (this file before 2026-12-18; that was chosen as the same outcomes
+# the one of 0.4 s / 10 elements (this file's earlier setting, chosen as the same outcomes
 # as 0.2 s / 40 elements on v0), at 0.25 CPU-s an episode against 0.33 (the episode's own physics,
 # ~0.175 s, included): the predictions are the npc's cost, and these do not move its choices.
 pred_dt_s: 0.8

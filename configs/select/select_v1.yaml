@@ -10,7 +10,7 @@ library: ../policies/npc_select_v1.yaml
 sense_time_s: 150.0         # every member holds the reel until then (as npc_select)
 # Training seeds 60-499 (flown: every member on every seed), validation 0-59 (the seeds the
 # library and npc_select were chosen on; the held-out curve); the evaluation seeds are never seen.
-# Why 440: in a scratch study the validation rate reached the library's bound (51/60) from ~300
+# Why 440: in a study the validation rate reached the library's bound (51/60) from ~300
 # training seeds on, and 500 seeds fly in ~27 min on 2 cores (the issue's 30 min for training).
 train_seeds: [60, 500]
 val_seeds: [0, 60]

@@ -249,7 +249,7 @@ def test_evaluation_reads_the_committed_ceiling_file(tmp_path):
 
 
 def test_ppo_policy_observes_through_the_environment_with_thermal_off(tmp_path):
-    """Regression (issue 12): with the thermal model off and thermal.reference_temperature_K null the
+    """Regression: with the thermal model off and thermal.reference_temperature_K null the
     temperature measurement is NaN; PPOPolicy used to leave that NaN in observation entry 8, while the
     environment reads the resolved T_ref there. It now calls the environment's own observation code:
     the same observation as the environment's, bit for bit, every step."""

@@ -54,7 +54,7 @@ def test_gymnasium_env_checker(env_id, mode):
         # the unwrapped env: check_env warns on a wrapped one; it renders every declared mode through
         # env.spec.make (human falls back to drawing off screen without a display)
         check_env(env.unwrapped)
-    # issue 16 item 12: human rendering without a display now warns that nothing is shown (the one
+    # human rendering without a display now warns that nothing is shown (the one
     # warning allowed; it was silent before)
     _no_warnings(record, allowed=("render_mode='human'",) if _no_display() else ())
     env.close()

@@ -1,6 +1,6 @@
-"""Issue 16 (reliability) for the Gymnasium layer: per-episode overrides rebuild every derived limit
-(item 1), ResetNeeded before reset (7), set_state validates before writing (8), actions that are
-not real numbers of the action space's shape (12), human rendering without a display (12)."""
+"""Reliability of the Gymnasium layer: per-episode overrides rebuild every derived limit,
+ResetNeeded before reset, set_state validates before writing, actions that are
+not real numbers of the action space's shape, human rendering without a display."""
 
 import gymnasium as gym
 import numpy as np
@@ -25,7 +25,6 @@ def _fly(env, options=None, action=0.0, seed=0, steps=10_000):
     raise AssertionError("episode did not end")
 
 
-# --- item 1 ---------------------------------------------------------------------------------------
 def test_reset_overrides_apply_every_derived_limit_as_make_does():
     """The issue's reproduction: a 1 GPa tether and a 3 s episode given at reset behave exactly as
     the same overrides given at make (the snap strength, the tension penalty limits, the episode
@@ -91,7 +90,6 @@ def test_reset_refuses_overrides_that_would_change_the_steps(key, value):
         env.reset(seed=0, options={"overrides": {"run.max_time_s": 0.5}})
 
 
-# --- item 7 ---------------------------------------------------------------------------------------
 def test_vector_step_before_reset_raises_reset_needed():
     venv = TetherAerocaptureVectorEnv(2, model="dumbbell", overrides={"run.max_time_s": 5.0})
     with pytest.raises(gym.error.ResetNeeded):
@@ -121,7 +119,6 @@ def test_render_before_reset_raises_reset_needed():
     assert env.render().ndim == 3
 
 
-# --- item 8 ---------------------------------------------------------------------------------------
 def _lane_state(env):
     b = env._batch
     return b.Y[0].copy(), int(b.k[0]), b.obs[0].copy(), env.np_random.bit_generator.state
@@ -158,7 +155,7 @@ def test_set_state_validates_the_whole_snapshot_before_writing():
     assert measured._batch.k[0] == 50
 
 
-# --- item 12: actions, human rendering ------------------------------------------------------------
+# --- actions, human rendering -------------------------------------------------------------------------
 @pytest.mark.parametrize("bad", ["0.5", np.array(["0.5"]), 0.5 + 0.0j, np.array([0.5 + 1j]), np.zeros((1, 1, 1)),
                                  np.zeros((1, 1)), [[0.5]], None, {"a": 1}, np.array([True])])
 def test_actions_that_are_not_real_numbers_of_the_space_shape_are_refused(bad):

@@ -1,5 +1,5 @@
 """The altitude-varying density perturbation (tether_env.physics.density_perturbation and the
-atmosphere kernel): the fitted model's statistics against the 200 Mars-GRAM profiles (issue 13's
+atmosphere kernel): the fitted model's statistics against the 200 Mars-GRAM profiles (the
 acceptance), the kernel's interpolation against numpy, a GRAM profile flown exactly, and a zero
 perturbation leaving every model's flight bit for bit as it was."""
 
@@ -16,7 +16,7 @@ from tether_env.physics import lumped as lm
 from tether_env.scenario import ScenarioError, load_scenario
 from tether_env.simulate import make_model, simulate
 
-#: the original data (issue 13: ../shared/data/mars-gram next to the checkout), where present
+#: the original data (../shared/data/mars-gram next to the checkout), where present
 SHARED = Path(__file__).resolve().parents[3] / "shared" / "data" / "mars-gram"
 TABLES = Path(__file__).resolve().parents[2] / "configs" / "atmospheres"
 R_MARS = load_scenario("control_benchmark").planet.radius_m
@@ -33,7 +33,7 @@ def samples():
     return dp.fitted_model().sample(np.random.default_rng(20261215), 2000)
 
 
-# --- the fitted model's statistics (acceptance of issue 13, item 2) ---------------------------------
+# --- the fitted model's statistics ---------------------------------
 def test_model_sigma_by_altitude_matches_the_profiles(profiles, samples):
     """sigma of ln(rho / rho_mean) within 10 % of the profiles' at every km from 60 to 110 km."""
     h_km = profiles.altitude_m / 1e3

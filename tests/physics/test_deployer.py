@@ -1,5 +1,5 @@
 """Tests of the deployer (the reel on the orbiter) in the lumped and dumbbell models; each states
-the physics it checks. The issue's acceptance criteria (issue 4 item 2) are quoted in the
+the physics it checks. The acceptance criteria are quoted in the
 docstrings. Measured residuals are printed (``pytest -s``) and recorded with ``record_property``
 (they appear in a JUnit XML report).
 """

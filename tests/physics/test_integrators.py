@@ -1,4 +1,4 @@
-"""The lumped model's time integration (issue 15): the thermal multirate RK4 (the default) against
+"""The lumped model's time integration: the thermal multirate RK4 (the default) against
 the every-stage scheme and DOP853, and the velocity-Verlet option. Each test states what must hold.
 
 Accuracy bounds (the issue's): final eccentricity within 1e-7 of DOP853 (rtol 1e-10), peak

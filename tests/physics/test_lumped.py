@@ -140,7 +140,7 @@ def rhs_three_ways(model, y):
 
     def py():
         out = (np.zeros(model.n_state), np.empty(nm - 1), np.empty((nm - 1, 6)))
-        lm.rhs_core.py_func(*args, *out, lm.make_scratch(nm))
+        lm.rhs_core.py_func(*args, *out, lm.make_workspace(nm))
         return out[0], out[1][:n - 1], out[2][:n - 1]
 
     a, b, c = jit(), py(), lm.rhs_numpy(*args)

@@ -1,5 +1,5 @@
-"""Issue 16 (reliability), physics items: a small structural damping keeps the lumped step (item 2);
-legal starts never crash the start-state solvers (item 3)."""
+"""Reliability of the physics: a small structural damping keeps the lumped step;
+legal starts never crash the start-state solvers."""
 
 import math
 
@@ -18,7 +18,6 @@ def _lumped(**over):
     return make_model(load_scenario("paper_table1", {"model.kind": "lumped", **over}))
 
 
-# --- item 2 ---------------------------------------------------------------------------------------
 @pytest.mark.parametrize("ratio", [1e-6, 1e-4, 1e-3, 1e-2, 0.1])
 def test_small_damping_keeps_the_undamped_step(ratio):
     """A light dashpot barely moves the chain's eigenvalues off the imaginary axis, so RK4's limit is
@@ -45,7 +44,6 @@ def test_damped_lumped_run_at_the_default_step_stays_finite():
     assert np.all(np.isfinite(res.final_state))
 
 
-# --- item 3 ---------------------------------------------------------------------------------------
 FAST_SPIN = {"tether.alphadot0_rad_s": 0.2}
 SOFT = {"tether.youngs_modulus_GPa": 1.5}
 

@@ -203,7 +203,7 @@ def episode_limits(scn: Scenario, dp, action_mode: str, ctrl_dt_s: float) -> Epi
     strength = tet.strength_N
     melting = tet.melting_temperature_K
     t_lim = mis.temperature_limit_K if mis.temperature_limit_K is not None else 0.8 * melting
-    soi = float(getattr(scn.planet, "soi_radius_m", math.inf))
+    soi = float(scn.planet.soi_radius_m)
     target = mis.target_apoapsis_m
     band = (0.0, soi) if target is None else (target * (1.0 - mis.apoapsis_tolerance),
                                               min(target * (1.0 + mis.apoapsis_tolerance), soi))
@@ -469,7 +469,7 @@ class Batch:
 
     def copy_lane(self, src: int, dst: int) -> None:
         """Make lane ``dst`` a copy of lane ``src``'s episode as it stands: the state, the
-        book-keeping, the limits, and a deep copy of the model (its own scratch and counters, the
+        book-keeping, the limits, and a deep copy of the model (its own workspace and counters, the
         same parameters and scenario object), so that stepping ``dst`` with some actions gives bit
         for bit what stepping ``src`` with them would. Branches one episode into several
         continuations (:func:`tether_env.envs.rollout.run_shared`)."""

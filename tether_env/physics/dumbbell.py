@@ -197,7 +197,7 @@ def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, aux):
 
     ``dp`` the deployer parameters and ``cmd`` = [mode, command] the reel command held over the
     step. ``aux`` (length >= AUX_SIZE) receives [Q_R, Q_theta, Q_alpha, Q_l, spring tension,
-    tension at the reel, m*, net heating per metre] and scratch.
+    tension at the reel, m*, net heating per metre] and workspace.
     """
     R = y[I_R]
     th_ = y[I_TH]
@@ -231,7 +231,7 @@ def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, aux):
     n = p.elem_frac.shape[0]
     omega = atm.omega_rad_s
     heat_in = 0.0
-    fl = aux[8:14]  # scratch views into the caller's buffer: no allocation per call
+    fl = aux[8:14]  # work views into the caller's buffer: no allocation per call
     center = aux[14:17]
     axis = aux[17:20]
     vrel = aux[20:23]
@@ -481,7 +481,7 @@ def measure_kernel(out, y, p, atm, tp, dp, cmd, mu, r_planet, dydt, aux):
     Tensions as :meth:`DumbbellModel.diagnostics` reports them: the end tensions from each end
     body's equation of motion (:func:`end_tensions`), the spring's, and the reel's. The centre of
     mass is the model's own coordinate (R, theta). ``dydt`` (N_STATE,) and ``aux`` (AUX_SIZE,) are
-    scratch.
+    workspace.
     """
     rhs_kernel(y, p, atm, tp, dp, cmd, dydt, aux)
     ends = end_tensions(y, dydt, p, atm)
@@ -520,7 +520,7 @@ def record_kernel(row, t, y, cmd, p, atm, tp, dp, mu, r_planet, dydt, aux):
     bit for bit the row of :meth:`DumbbellModel.diagnostics` and ``simulate``'s orbit columns (the
     rules: :mod:`tether_env.physics.recording`). Columns: :data:`~tether_env.physics.recording.
     ORBIT_KEYS`, then :data:`RECORD_KEYS`; the command column after them is the caller's.
-    ``dydt`` (N_STATE,) and ``aux`` (AUX_SIZE,) are scratch (``aux`` zeroed first, as the Python
+    ``dydt`` (N_STATE,) and ``aux`` (AUX_SIZE,) are workspace (``aux`` zeroed first, as the Python
     path allocates it).
     """
     for i in range(aux.shape[0]):
@@ -732,7 +732,7 @@ class DumbbellModel(TetherModel):
         self._aux = np.zeros(AUX_SIZE)
 
     def lane_args(self) -> tuple:
-        """(p, atm, tp, dp, RK4 work, mu, planet radius, and the measurement's scratch dydt, aux)."""
+        """(p, atm, tp, dp, RK4 work, mu, planet radius, and the measurement's workspace dydt, aux)."""
         return (self.p, self.atm, self.tp, self.dp, self._work, float(self.mu),
                 float(self.scenario.planet.radius_m), np.zeros(N_STATE), np.zeros(AUX_SIZE))
 

@@ -42,7 +42,7 @@ Q_albedo + Q_aero + Q_cond - Q_rad) / (rho_lin c_m)``. The temperature enters th
 length (thermal strain, eqs. 19-21). With the thermal model off the temperatures are constant
 (``dT/dt = 0``) and cause no strain.
 
-Deployer (issue 4 item 2)
+Deployer
 -------------------------
 The reel sits on the orbiter, so the length changes at the orbiter end. The reel state
 ``[L_d, v_reel, W_reel]`` (:mod:`tether_env.physics.deployer`: deployed rest length, reel speed,
@@ -116,7 +116,7 @@ inactive entries are zero, are never read and have zero derivative. Without a de
 
 Kernels
 -------
-:func:`rhs_kernel` (and :func:`rhs_core`, the same with caller-provided scratch), :func:`advance_kernel`
+:func:`rhs_kernel` (and :func:`rhs_core`, the same with caller-provided workspace), :func:`advance_kernel`
 (fixed-step RK4 with a non-finite guard, the reel's end stops and the remeshing) and
 :func:`rhs_numpy` (the same right-hand side in plain numpy, vectorised over the beads: the
 reference for tests and the benchmark). All take the kernel parameters :class:`LumpedParams`,
@@ -164,11 +164,11 @@ from tether_env.physics.lumped_layout import (  # noqa: F401 - the layout, impor
     SCHEME_VERLET,
     SPLIT_FRACTION,
     LumpedParams,
-    RhsScratch,
+    RhsWorkspace,
     Rk4Work,
     end_masses,
     last_rest_length,
-    make_scratch,
+    make_workspace,
     make_work,
     max_beads,
     n_state,
@@ -289,7 +289,7 @@ class LumpedModel(LumpedStability, TetherModel):
 
     def lane_args(self) -> tuple:
         """(p, atm, tp, dp, RK4 work, orbit-plane P and Q, mu, planet radius, the measurement's
-        scratch dydt, tensions, fluxes, and the orbit-plane normal N)."""
+        workspace dydt, tensions, fluxes, and the orbit-plane normal N)."""
         nm = self.n_max
         return (self.p, self.atm, self.tp, self.dp, self._work,
                 np.ascontiguousarray(self.plane_P, dtype=float), np.ascontiguousarray(self.plane_Q, dtype=float),

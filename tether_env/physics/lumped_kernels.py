@@ -19,7 +19,7 @@ from tether_env.physics import thermal as th
 from tether_env.physics._jit import njit
 from tether_env.physics.lumped_layout import (
     SCHEME_VERLET,
-    RhsScratch,
+    RhsWorkspace,
     end_masses,
     last_rest_length,
     reel_offset,
@@ -61,7 +61,7 @@ def rhs_held(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held):
 @njit(inline="always", error_model="numpy")
 def _rhs_impl(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held, zero_inactive):
     """dy/dt of the lumped tether (eqs. 17-23 and 25, the reel and its mass transfer), with
-    caller-provided scratch ``ws``.
+    caller-provided workspace ``ws``.
 
     Three passes over the active beads and segments (kinematics, gravity and per-bead flow; spring
     forces and projected lengths per segment; assembly per bead, with the reel's mass transfer at
@@ -81,7 +81,7 @@ def _rhs_impl(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held, zero_inac
     fluxes : (n_max - 1, 6) float64, written for the active elements: heat fluxes per unit length,
         W/m, in the order of :data:`tether_env.physics.thermal.FLUX_NAMES` (zeros when the thermal
         model is off)
-    ws : RhsScratch from :func:`make_scratch`, overwritten
+    ws : RhsWorkspace from :func:`make_workspace`, overwritten
     held : (0,) to compute the thermal rates; else (>= N - 1,) the temperatures' rates to use, K/s
         (:func:`rhs_held`)
     """
@@ -300,7 +300,7 @@ def _rhs_impl(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws, held, zero_inac
 
 @njit(cache=True, error_model="numpy")
 def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, tension, fluxes):
-    """dy/dt of the lumped tether: :func:`rhs_core` with its scratch allocated here.
+    """dy/dt of the lumped tether: :func:`rhs_core` with its workspace allocated here.
 
     Parameters
     ----------
@@ -313,7 +313,7 @@ def rhs_kernel(y, p, atm, tp, dp, cmd, dydt, tension, fluxes):
         thermal is off)
     """
     nm = p.n_max
-    ws = RhsScratch(np.empty((6, nm)), np.empty((5, nm - 1)), np.empty(nm - 1))
+    ws = RhsWorkspace(np.empty((6, nm)), np.empty((5, nm - 1)), np.empty(nm - 1))
     rhs_core(y, p, atm, tp, dp, cmd, dydt, tension, fluxes, ws)
 
 
@@ -451,7 +451,7 @@ def verlet_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     a1 = st[3]
     tension = work.tension
     fluxes = work.fluxes
-    ws = work.scratch
+    ws = work.workspace
     h2 = 0.5 * dt
     peak = work.peak[0]
     rhs_core(y, p, atm, tp, dp, cmd, a0, tension, fluxes, ws)
@@ -534,7 +534,7 @@ def advance_kernel(y, dt, n_steps, p, atm, tp, dp, cmd, work):
     st = work.stages
     tension = work.tension
     fluxes = work.fluxes
-    ws = work.scratch
+    ws = work.workspace
     held = work.held
     y0 = st[0]
     yt = st[1]
@@ -639,7 +639,7 @@ def measure_kernel(out, y, p, atm, tp, dp, cmd, plane_p, plane_q, mu, r_planet, 
     Tensions from :func:`rhs_kernel` (the reel sits on the orbiter: its tension is the orbiter-side
     segment's), bead masses as the kernel's (inner ``m_inner``, probe ``m_probe_bead``, the last two
     from :func:`end_masses`), the centre of mass their weighted mean. ``plane_p``, ``plane_q``: the
-    orbit-plane basis (the libration angle, eq. 7). ``dydt``, ``ten``, ``flux`` are scratch of the
+    orbit-plane basis (the libration angle, eq. 7). ``dydt``, ``ten``, ``flux`` are workspace of the
     state's capacity.
     """
     rhs_kernel(y, p, atm, tp, dp, cmd, dydt, ten, flux)
@@ -727,8 +727,8 @@ def record_kernel(row, t, y, cmd, p, atm, tp, dp, ws, plane_p, plane_q, plane_n,
 
     Columns: :data:`~tether_env.physics.recording.ORBIT_KEYS`, then :data:`RECORD_KEYS` (the
     profiles ``n_max - 1`` or ``n_max`` wide, NaN past the active beads; :func:`record_layout`); the
-    command column after them is the caller's. ``ws`` (RhsScratch), ``dydt``, ``ten``, ``flux``:
-    scratch of the state's capacity. ``plane_p``, ``plane_q``, ``plane_n``: the orbit-plane basis.
+    command column after them is the caller's. ``ws`` (RhsWorkspace), ``dydt``, ``ten``, ``flux``:
+    workspace of the state's capacity. ``plane_p``, ``plane_q``, ``plane_n``: the orbit-plane basis.
     """
     nm = p.n_max
     iv = _vel_offset(nm)
@@ -856,7 +856,7 @@ def measure_lane(out, y, cmd, args):
 def record_lane(row, t, y, cmd, args):
     """:func:`record_kernel` with the per-lane arguments ``args`` and the command ``cmd``."""
     p, atm, tp, dp, work, plane_p, plane_q, mu, r_planet, dydt, ten, flux, plane_n = args
-    record_kernel(row, t, y, cmd, p, atm, tp, dp, work.scratch, plane_p, plane_q, plane_n, mu, r_planet, dydt,
+    record_kernel(row, t, y, cmd, p, atm, tp, dp, work.workspace, plane_p, plane_q, plane_n, mu, r_planet, dydt,
                   ten, flux)
 
 

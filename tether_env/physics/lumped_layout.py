@@ -1,5 +1,5 @@
 """The lumped tether's parameters and state layout (:mod:`tether_env.physics.lumped`, "State vector"):
-the kernel parameters, the scratch and work arrays, the state offsets, and the mass book-keeping of the
+the kernel parameters, the workspace and work arrays, the state offsets, and the mass book-keeping of the
 reel's last segment shared by the kernels and the numpy reference."""
 
 from __future__ import annotations
@@ -52,8 +52,8 @@ class LumpedParams(NamedTuple):
     thermal_dt: float = 0.0  # RK4's thermal macro step, s (0: the thermal rates at every stage)
 
 
-class RhsScratch(NamedTuple):
-    """Scratch arrays of :func:`rhs_core`, allocated once (:func:`make_scratch`)."""
+class RhsWorkspace(NamedTuple):
+    """Workspace arrays of :func:`rhs_core`, allocated once (:func:`make_workspace`)."""
 
     bead: np.ndarray  # (6, n_max): v_rel x, y, z (m/s), |v_rel| (m/s), density (kg/m^3), -mu/|r|^3 (1/s^2)
     seg: np.ndarray  # (5, n_max - 1): tension force T p/|p| x, y, z (N), projected length |p||sin th| (m),
@@ -67,7 +67,7 @@ class Rk4Work(NamedTuple):
     stages: np.ndarray  # (4, 7 n_max + 3): start of step, stage state, weighted sum, stage derivative
     tension: np.ndarray  # (n_max - 1,)
     fluxes: np.ndarray  # (n_max - 1, 6)
-    scratch: RhsScratch
+    workspace: RhsWorkspace
     events: np.ndarray  # (2,) int64: splits and merges done by advance_kernel (accumulated)
     peak: np.ndarray  # (1,): largest segment tension at the start of any step since the last measure_lane, N
     held: np.ndarray  # (n_max - 1,): the thermal multirate scheme's held temperature rates, K/s
@@ -100,15 +100,15 @@ def state_index(n_max: int) -> dict[str, int]:
     return {"v": vel_offset(n_max), "T": temp_offset(n_max), "L_d": i, "v_reel": i + 1, "W_reel": i + 2, "N": i + 3}
 
 
-def make_scratch(n_max: int) -> RhsScratch:
-    """The scratch arrays :func:`rhs_core` needs for up to ``n_max`` beads."""
-    return RhsScratch(np.zeros((6, n_max)), np.zeros((5, n_max - 1)), np.zeros(n_max - 1))
+def make_workspace(n_max: int) -> RhsWorkspace:
+    """The workspace arrays :func:`rhs_core` needs for up to ``n_max`` beads."""
+    return RhsWorkspace(np.zeros((6, n_max)), np.zeros((5, n_max - 1)), np.zeros(n_max - 1))
 
 
 def make_work(n_max: int) -> Rk4Work:
     """The preallocated work arrays of :func:`advance_kernel` for up to ``n_max`` beads."""
     return Rk4Work(np.zeros((4, n_state(n_max))), np.zeros(n_max - 1), np.zeros((n_max - 1, 6)),
-                   make_scratch(n_max), np.zeros(2, dtype=np.int64), np.full(1, -np.inf), np.zeros(n_max - 1))
+                   make_workspace(n_max), np.zeros(2, dtype=np.int64), np.full(1, -np.inf), np.zeros(n_max - 1))
 
 
 def last_rest_length(length_deployed, n_active, p):

@@ -139,5 +139,4 @@ class LumpedStability:
         still bounds it, so every reachable shape stays stable."""
         ig = self.scenario.integrator
         dt = min(ig.step_fraction * self.dt_stability_initial_s, self.dt_stability_s)
-        cap = getattr(ig, "max_dt_s", None)
-        return min(dt, cap) if cap else dt
+        return min(dt, ig.max_dt_s)

@@ -50,7 +50,7 @@ class StateLayout(NamedTuple):
 class ModelKernels(NamedTuple):
     """The compiled kernels a model offers the environment, one set per model class. Each takes the
     model's per-lane arguments ``args`` (:meth:`TetherModel.lane_args`, one tuple per model: its
-    kernel parameters and scratch) and the reel command ``cmd`` ((2,) float64 [mode, value],
+    kernel parameters and workspace) and the reel command ``cmd`` ((2,) float64 [mode, value],
     :data:`tether_env.physics.deployer.MODES`) as explicit arguments:
 
     - ``advance(y, dt, n_steps, cmd, args) -> int``: ``n_steps`` RK4 steps of ``dt`` (s) in place on
@@ -121,7 +121,7 @@ class TetherModel(abc.ABC):
         self.cmd = np.zeros(2)
 
     def lane_args(self) -> tuple:
-        """The per-lane argument tuple of :attr:`kernels` (kernel parameters and scratch, built
+        """The per-lane argument tuple of :attr:`kernels` (kernel parameters and workspace, built
         from the model as it is now: everything but the state and the command)."""
         raise NotImplementedError(f"the {self.kind} model has no compiled kernels")
 
