@@ -20,6 +20,8 @@ def _fmt(v):
 
 #: the files ``simulate --out`` writes (besides the plots, tether_env.plotting.PLOT_FILES)
 SIMULATE_FILES = ("timeseries.npz", "summary.json")
+#: the files ``sweep --out`` writes (the rows, the record of its arguments, the plot)
+SWEEP_FILES = ("sweep.csv", "sweep.json", "sweep.png")
 
 
 def prepare_out_dir(out: str | Path, flag: str = "--out", owned: tuple = (), overwrite: bool | None = None
@@ -121,7 +123,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", default="out/sweep",
                    help="where sweep.csv (a row per finished run, written as it finishes) and plots go")
     p.add_argument("--resume", action="store_true",
-                   help="keep the rows already in DIR/sweep.csv and run only the missing points")
+                   help="keep the rows already in DIR/sweep.csv and run only the missing points (the same "
+                        "arguments only: DIR/sweep.json records them)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="DIR may be a non-empty folder: replace this command's files there (others are kept)")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     _add_policy(p)
     p.set_defaults(func=_cmd_sweep)
@@ -202,12 +207,19 @@ def _cmd_sweep(args) -> int:
     from tether_env import studies
     from tether_env.simulate import dumps_json
 
+    if args.resume and args.overwrite:
+        raise ValueError("sweep: --resume and --overwrite: choose one (go on with the earlier rows, or replace them)")
+    if not str(args.out).strip():
+        raise ValueError("--out '': expected a folder")
+    # before any run: an earlier sweep's rows are not replaced without --overwrite (nor resumed
+    # without --resume), as simulate --out
+    prepare_out_dir(args.out, owned=SWEEP_FILES, overwrite=None if args.resume else args.overwrite)
     path = Path(args.out) / "sweep.csv"
     try:
         rows = studies.sweep(args.scenario, args.param, dispersions=args.dispersions, samples=args.samples,
                              seed=args.seed, policy=args.policy, executor=args.executor, workers=args.workers,
                              progress=not args.json, overrides=args.set, address=args.address, csv_path=path,
-                             resume=args.resume)
+                             resume=args.resume, overwrite=args.overwrite)
     except studies.SweepInterrupted as exc:
         print(f"tether-aerocapture: {exc}", file=sys.stderr)
         return 128 + int(exc.signum)
@@ -237,8 +249,13 @@ def _cmd_corridor(args) -> int:
         print(f"no {args.criterion} corridor for {args.param} in [{args.range[0]:g}, {args.range[1]:g}] "
               f"({len(res.scan)} scanned values all fail)")
     else:
-        print(f"{args.criterion} corridor of {args.param}: [{res.lower:.6g}, {res.upper:.6g}], "
-              f"width {res.width:.6g} (edges to {res.tolerance:g})")
+        lo = f"{res.lower:.6g}" if res.lower_found else f"no edge found: succeeds down to the range's end {res.lower:.6g}"
+        hi = f"{res.upper:.6g}" if res.upper_found else f"no edge found: succeeds up to the range's end {res.upper:.6g}"
+        print(f"{args.criterion} corridor of {args.param}: lower edge {lo}; upper edge {hi}; width "
+              f"{'at least ' if not (res.lower_found and res.upper_found) else ''}{res.width:.6g} "
+              f"(edges to {res.tolerance:g})")
+        if not (res.lower_found and res.upper_found):
+            print("  the corridor reaches the end of --range there: widen --range to find its edge")
     return 0
 
 

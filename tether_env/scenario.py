@@ -617,30 +617,38 @@ def parse_set(items: list[str] | None) -> dict[str, Any]:
     return out
 
 
+def check_key(path, value=None, flag: str = "--set", source: str = "<overrides>") -> None:
+    """ScenarioError unless ``path`` is a known ``section.key`` of a scenario file; the message
+    names ``flag`` (the option or argument that gave it: ``--set``, ``--param``, ...)."""
+    if not isinstance(path, str):
+        raise ScenarioError(f"{source}: override key {path!r} (value {value!r}) is not a 'section.key' string, "
+                            "e.g. 'approach.eccentricity'")
+    section, _, key = path.partition(".")
+    if section == "planet":
+        if key != "name":
+            raise ScenarioError(f"{flag} {path}={value!r}: unknown key '{key}' in section 'planet'; allowed: name")
+        return
+    if section not in _SECTIONS:
+        raise ScenarioError(f"{flag} {path}={value!r}: unknown section '{section}'; allowed: "
+                            f"{', '.join(['planet', *_SECTIONS])}")
+    keys = {f.metadata["key"] for f in dataclasses.fields(_SECTIONS[section])}
+    if key not in keys:
+        raise ScenarioError(f"{flag} {path}={value!r}: unknown key '{key}' in section '{section}'; "
+                            f"allowed: {', '.join(sorted(keys))}")
+
+
 def apply_overrides(raw: dict, overrides: dict[str, Any], source: str = "<overrides>") -> None:
     """Set ``section.key`` values (file units) in a raw mapping, in place, rejecting unknown keys."""
     for path, value in overrides.items():
         if not isinstance(path, str):
-            raise ScenarioError(f"{source}: override key {path!r} (value {value!r}) is not a 'section.key' string, "
-                                "e.g. 'approach.eccentricity'")
+            check_key(path, value, source=source)
         section, _, key = path.partition(".")
         if section in raw and raw[section] is None:  # an empty section in the file
             raw[section] = {}
         if section in raw and not isinstance(raw[section], dict):
             raise ScenarioError(f"{source}: section '{section}' must be a mapping of keys to values, got "
                                 f"{raw[section]!r}; cannot set {path}")
-        if section == "planet":
-            if key != "name":
-                raise ScenarioError(f"--set {path}={value!r}: unknown key '{key}' in section 'planet'; allowed: name")
-            raw.setdefault("planet", {})[key] = value
-            continue
-        if section not in _SECTIONS:
-            raise ScenarioError(f"--set {path}={value!r}: unknown section '{section}'; allowed: "
-                                f"{', '.join(['planet', *_SECTIONS])}")
-        keys = {f.metadata["key"] for f in dataclasses.fields(_SECTIONS[section])}
-        if key not in keys:
-            raise ScenarioError(f"--set {path}={value!r}: unknown key '{key}' in section '{section}'; "
-                                f"allowed: {', '.join(sorted(keys))}")
+        check_key(path, value, source=source)
         raw.setdefault(section, {})[key] = value
 
 

@@ -14,18 +14,22 @@ the capture corridor.
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import itertools
+import json
 import math
 import os
 import signal
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from tether_env import dispersions as disp
-from tether_env.scenario import Scenario, ScenarioError, load_scenario
+from tether_env.scenario import Scenario, ScenarioError, check_key, load_scenario, parse_set, to_dict
 
 #: summary fields written to the sweep table, besides the swept parameters
 SUMMARY_FIELDS = ("outcome", "captured", "bound_orbit", "within_limits", "captured_within_limits", "e_min",
@@ -141,21 +145,67 @@ def _map(fn, jobs: list, executor: str, workers: int | None, progress: bool, add
                 raise ValueError("--executor dask: Dask is not installed; pip install 'tether-aerocapture[cluster]' "
                                  "(dask[distributed])") from None
             # an existing cluster's scheduler address (e.g. tcp://head:8786), or a local cluster
-            with (Client(address) if address else Client(n_workers=workers or 2, threads_per_worker=1,
-                                                         processes=True, dashboard_address=None)) as client:
-                futures = client.map(_call_indexed, [(fn, i, j) for i, j in enumerate(jobs)], pure=False)
-                try:
-                    for fut in as_completed(futures):
-                        done(*fut.result())
-                except BaseException:
-                    client.cancel(futures)
-                    raise
+            quiet = contextlib.ExitStack()
+            try:
+                with (Client(address) if address else _local_dask_client(workers or 2)) as client:
+                    futures = client.map(_call_indexed, [(fn, i, j) for i, j in enumerate(jobs)], pure=False)
+                    try:
+                        for fut in as_completed(futures):
+                            done(*fut.result())
+                    except BaseException:
+                        # stopping: the rows are kept; Dask's own warnings as it cancels the tasks and
+                        # stops the workers ("ended with CancelledError", "still alive ... killing")
+                        # are not the user's news
+                        quiet.enter_context(_quiet_loggers("distributed"))
+                        client.cancel(futures)
+                        raise
+            finally:
+                quiet.close()
         else:
             raise ValueError(f"--executor {executor!r}: expected process, serial or dask")
     finally:
         if bar is not None:
             bar.close()
     return out
+
+
+def _local_dask_client(workers: int):
+    """A Dask client of a local cluster of ``workers`` single-threaded worker processes that ignore
+    SIGINT: Ctrl-C reaches the whole foreground process group, and it is the sweep's to handle
+    (it cancels the tasks and stops the cluster) rather than each worker's, which would print a
+    KeyboardInterrupt traceback. An ignored signal stays ignored in a spawned process."""
+    import logging
+    import threading
+
+    from distributed import Client
+
+    main = threading.current_thread() is threading.main_thread()
+    prev = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        # silence_logs: the workers' warnings at ERROR (a cancelled task "ended with CancelledError"
+        # at every interrupted sweep); a failing point is a row with its error anyway
+        return Client(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, prev)
+
+
+@contextlib.contextmanager
+def _quiet_loggers(name: str):
+    """Logger ``name`` and its children at CRITICAL for the block (their levels restored after)."""
+    import logging
+
+    loggers = [logging.getLogger(name)] + [lg for key, lg in logging.root.manager.loggerDict.items()
+                                           if key.startswith(name + ".") and isinstance(lg, logging.Logger)]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
 
 
 def _call_indexed(task: tuple) -> tuple[int, dict]:
@@ -187,15 +237,21 @@ def _parse_cell(text: str):
 def sweep(scenario: Scenario | str, axes: list[str] | None = None, *, dispersions: str | None = None,
           samples: int = 0, seed: int = 0, policy: str | None = None, executor: str = "process",
           workers: int | None = None, progress: bool = False, overrides=None,
-          address: str | None = None, csv_path: str | Path | None = None, resume: bool = False) -> list[dict]:
+          address: str | None = None, csv_path: str | Path | None = None, resume: bool = False,
+          overwrite: bool = False) -> list[dict]:
     """Run a grid over ``axes`` (``KEY=START:STOP:N`` strings) and/or ``samples`` Monte Carlo draws of
     ``dispersions``; returns one row per run (the overrides, then :data:`SUMMARY_FIELDS`, then
-    ``error``: the message of a point that could not run, else None).
+    ``error``: the message of a point that could not run, else None). Every value of every axis is
+    checked against the scenario before the first run (ScenarioError naming ``--param``).
 
     ``csv_path``: write each row to this CSV as it finishes (appended and flushed, so an interrupted
     or failing sweep keeps every finished run); the file is opened before the first run (an
-    unwritable path fails at once) and rewritten in grid order when the sweep completes.
-    ``resume``: keep the rows already in ``csv_path`` (same columns) and run only the missing ones.
+    unwritable path fails at once) and rewritten in grid order when the sweep completes. The
+    sweep's defining arguments are recorded beside it (:func:`record_path`: ``sweep.json`` for
+    ``sweep.csv``). An existing CSV is refused unless ``resume`` or ``overwrite``.
+    ``resume``: keep the rows already in ``csv_path`` and run only the missing ones; refused when
+    the recorded arguments differ from these (the message names what differs). A torn last row
+    (the process killed while writing it) is dropped and its point run again.
     SIGINT / SIGTERM stop the workers and raise :class:`SweepInterrupted`.
     """
     scn = load_scenario(scenario, overrides)
@@ -211,8 +267,10 @@ def sweep(scenario: Scenario | str, axes: list[str] | None = None, *, dispersion
         raise ValueError(f"--dispersions {dispersions}: needs --samples N (>= 1), the number of draws")
     if resume and csv_path is None:
         raise ValueError("--resume needs the CSV of the earlier run (--out)")
-    for key, values in grid_axes:  # validate every key and the first value up front
-        scn.replace(**{key: float(values[0])})
+    if resume and overwrite:
+        raise ValueError("--resume and --overwrite: choose one (go on with the earlier rows, or replace them)")
+    for text, (key, values) in zip(axes or [], grid_axes, strict=True):  # every value, before any run
+        check_axis(scn, text, key, values)
     points = [dict(zip(keys, map(float, combo), strict=True))
               for combo in itertools.product(*[v for _, v in grid_axes])] or [{}]
     jobs = []
@@ -240,16 +298,15 @@ def sweep(scenario: Scenario | str, axes: list[str] | None = None, *, dispersion
     f = writer = None
     if csv_path is not None:
         csv_path = Path(csv_path)
+        record = sweep_record(scenario, scn, axes, dispersions, samples, seed, policy, overrides)
         old = {}
+        if csv_path.exists() and not csv_path.is_file():
+            raise ValueError(f"--out: {csv_path} exists and is not a file")
+        if csv_path.is_file() and not resume and not overwrite:
+            raise ValueError(f"--out: {csv_path} exists (an earlier sweep's rows); pass --resume to go on with "
+                             "it, --overwrite to replace it, or choose another --out")
         if resume and csv_path.is_file():
-            with csv_path.open(newline="") as fh:
-                reader = csv.DictReader(fh)
-                if reader.fieldnames != columns:
-                    raise ValueError(f"--resume: {csv_path} has columns {reader.fieldnames}, this sweep writes "
-                                     f"{columns}; resume with the same --param/--dispersions/--samples, or "
-                                     f"start again without --resume")
-                for r in reader:
-                    old[tuple(r[k] for k in id_cols)] = {k: _parse_cell(r[k]) for k in columns}
+            old = _read_rows(csv_path, columns, id_cols, record)
             todo = []
             for i, (_, ov, _, meta) in enumerate(jobs):
                 got = old.get(identity({**meta, **ov}))
@@ -259,6 +316,7 @@ def sweep(scenario: Scenario | str, axes: list[str] | None = None, *, dispersion
                     rows[i] = got
         try:
             csv_path.parent.mkdir(parents=True, exist_ok=True)
+            _write_record(record_path(csv_path), record)
             f = csv_path.open("a" if old else "w", newline="")
         except OSError as exc:
             raise ValueError(f"--out: cannot write {csv_path} ({exc.strerror or exc})") from None
@@ -295,6 +353,130 @@ def sweep(scenario: Scenario | str, axes: list[str] | None = None, *, dispersion
         _write_rows(rows, columns, tmp)
         os.replace(tmp, csv_path)
     return rows
+
+
+def check_axis(scn: Scenario, text: str, key: str, values) -> None:
+    """ScenarioError naming ``--param`` unless ``key`` is a scenario key and every one of ``values``
+    is allowed there (each with the other keys at the scenario's values)."""
+    check_key(key, text.partition("=")[2], flag="--param", source=scn.source)
+    for v in values:
+        try:
+            scn.replace(**{key: float(v)})
+        except ScenarioError as exc:
+            raise ScenarioError(f"--param {text}: the value {float(v):g} is not allowed ({exc})") from None
+
+
+#: the arguments that define a sweep (what sweep.json records), and the option that gives each
+RECORD_FLAGS = (("set", "--set"), ("param", "--param"), ("dispersions", "--dispersions"),
+                ("samples", "--samples"), ("seed", "--seed"), ("policy", "--policy"))
+
+
+def record_path(csv_path: str | Path) -> Path:
+    """The record of the sweep whose rows are ``csv_path``: ``sweep.json`` beside ``sweep.csv``."""
+    return Path(csv_path).with_suffix(".json")
+
+
+def _jsonable(value):
+    return json.loads(json.dumps(value, default=str))
+
+
+def sweep_record(scenario, scn: Scenario, axes, dispersions, samples, seed, policy, overrides) -> dict:
+    """What defines a sweep: its arguments (the scenario as given, ``--set``, ``--param``, the
+    dispersion set, samples and seed, the policy) and the scenario they resolve to (file units).
+    ``--resume`` goes on only with the same."""
+    sets = parse_set(overrides) if isinstance(overrides, list) else dict(overrides or {})
+    if policy is None or isinstance(policy, str):
+        pol = policy or "passive"
+    else:
+        pol = f"{type(policy).__module__}.{type(policy).__qualname__}:{getattr(policy, 'name', '')}"
+    monte_carlo = bool(dispersions and samples)
+    return _jsonable({
+        "format": 1,
+        "arguments": {"scenario": scenario if isinstance(scenario, (str, Path)) else scn.name,
+                      "set": sets, "param": list(axes or []), "dispersions": dispersions or None,
+                      "samples": int(samples) if monte_carlo else 0, "seed": int(seed) if monte_carlo else None,
+                      "policy": pol},
+        "scenario_file": scn.source,
+        "scenario": to_dict(scn)})
+
+
+def _write_record(path: Path, record: dict) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(record, indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def _record_differences(old: dict, new: dict) -> list[str]:
+    """What differs between two :func:`sweep_record` records, in words (empty if nothing)."""
+    out = []
+    a, b = old.get("arguments", {}), new["arguments"]
+    for key, flag in RECORD_FLAGS:
+        if a.get(key) != b[key]:
+            out.append(f"{flag} was {a.get(key)!r}, now {b[key]!r}")
+    if not out and old.get("scenario") != new["scenario"]:
+        keys = []
+        so, sn = old.get("scenario") or {}, new["scenario"]
+        for section in sorted(set(so) | set(sn)):
+            x, y = so.get(section), sn.get(section)
+            if isinstance(x, dict) and isinstance(y, dict):
+                keys += [f"{section}.{k} was {x.get(k)!r}, now {y.get(k)!r}"
+                         for k in sorted(set(x) | set(y)) if x.get(k) != y.get(k)]
+            elif x != y:
+                keys.append(f"{section} was {x!r}, now {y!r}")
+        shown = "; ".join(keys[:3]) + ("; ..." if len(keys) > 3 else "")
+        out.append(f"the scenario {b['scenario']!r} ({new['scenario_file']}) is not the one the sweep ran: {shown}")
+    return out
+
+
+def _read_rows(csv_path: Path, columns: list[str], id_cols: list[str], record: dict) -> dict:
+    """The rows of an earlier sweep's CSV by identity, checked against this sweep (its columns and
+    its record, :func:`record_path`); a torn last row (no line end, or fields missing) is dropped
+    and the file rewritten without it, so that its point runs again."""
+    rec_path = record_path(csv_path)
+    if rec_path.is_file():
+        try:
+            old_record = json.loads(rec_path.read_text())
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"--resume: {rec_path} (the sweep's record) cannot be read ({exc}); start again "
+                             "without --resume (--overwrite)") from None
+        diffs = _record_differences(old_record if isinstance(old_record, dict) else {}, record)
+    else:
+        diffs = None
+        warnings.warn(f"--resume: {csv_path} has no record of its arguments beside it ({rec_path.name}); only "
+                      "its columns are checked", stacklevel=3)
+    with csv_path.open(newline="") as fh:
+        text = fh.read()
+    if not text.strip():
+        return {}
+    reader = csv.DictReader(io.StringIO(text), restkey="\0extra")
+    if reader.fieldnames != columns:
+        also = f" ({'; '.join(diffs)})" if diffs else ""
+        raise ValueError(f"--resume: {csv_path} has columns {reader.fieldnames}, this sweep writes "
+                         f"{columns}{also}; resume with the same --param/--dispersions/--samples, or "
+                         f"start again with --overwrite")
+    if diffs:
+        raise ValueError(f"--resume: {csv_path} holds another sweep's rows: {'; '.join(diffs)} "
+                         f"(recorded in {rec_path.name}); resume with the same arguments, or start again "
+                         "with --overwrite")
+    records = []
+    try:
+        for r in reader:
+            records.append(r)
+    except csv.Error:  # a quoted field torn open at the end
+        pass
+    torn = not text.endswith("\n")
+    good = [r for r in records if None not in r.values() and "\0extra" not in r]
+    if torn and good and records and good[-1] is records[-1]:
+        good.pop()  # the last row has its fields but not its line end: its last field may be cut
+    old = {tuple(r[k] for k in id_cols): {k: _parse_cell(r[k]) for k in columns} for r in good}
+    if len(good) != len(records) or torn:
+        tmp = csv_path.with_name(csv_path.name + ".tmp")
+        with tmp.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=columns)
+            w.writeheader()
+            w.writerows(good)
+        os.replace(tmp, csv_path)
+    return old
 
 
 def _write_rows(rows: list[dict], keys: list[str], path: Path) -> None:
@@ -391,11 +573,26 @@ class CorridorResult:
 
     @property
     def width(self) -> float:
+        """upper - lower: the corridor's width, a lower bound of it where an edge was not found."""
         return 0.0 if self.lower is None else float(self.upper - self.lower)
+
+    @property
+    def lower_found(self) -> bool:
+        """Whether the lower edge was found (a failing value below it); False: the corridor goes on
+        past the range's low end, and ``lower`` is that end, not an edge."""
+        return self.outside_lower is not None
+
+    @property
+    def upper_found(self) -> bool:
+        """Whether the upper edge was found (a failing value above it); False: ``upper`` is the
+        range's high end."""
+        return self.outside_upper is not None
 
     def as_dict(self) -> dict:
         return {"param": self.key, "criterion": self.criterion, "lower": self.lower, "upper": self.upper,
                 "width": self.width, "outside_lower": self.outside_lower, "outside_upper": self.outside_upper,
+                "lower_edge_found": self.lower_found if self.lower is not None else None,
+                "upper_edge_found": self.upper_found if self.upper is not None else None,
                 "tolerance": self.tolerance, "scan": [[v, ok] for v, ok in self.scan]}
 
 
@@ -420,7 +617,8 @@ def corridor(scenario: Scenario | str, key: str, lo: float, hi: float, *, n_scan
             raise ValueError(f"--tol {tol!r}: the edge tolerance must be a finite number > 0 "
                              f"(in the parameter's file unit; default (HI - LO) / 1000)")
     scn = load_scenario(scenario, overrides)
-    scn.replace(**{key: lo})  # validates the key
+    check_key(key, lo, flag="--param", source=scn.source)
+    scn.replace(**{key: lo})  # validates the value
     tol = (hi - lo) / 1000.0 if tol is None else float(tol)
     flag = CRITERIA[criterion]
     from tether_env.simulate import simulate

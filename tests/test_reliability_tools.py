@@ -1,0 +1,210 @@
+"""The studies' tools refuse what would lose or mix results: sweep never replaces an earlier sweep's
+rows without --overwrite, resumes only the same sweep (its arguments are recorded in sweep.json),
+drops a torn last row and runs its point again, checks every value of every axis before the first
+run and names --param; Ctrl-C on a Dask sweep is one line and exit 130; corridor says when the
+corridor runs past the end of the searched range. The simulations are replaced by a fast stand-in
+where a test is about the tool, not the physics."""
+
+import csv
+import importlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from cli_helpers import run_cli, strict_json
+
+from tether_env import studies
+
+simulate_mod = importlib.import_module("tether_env.simulate")
+ROOT = Path(__file__).resolve().parents[1]
+FAST = ["--set", "model.kind=rigid", "--set", "model.n_elements=5"]
+AXIS = "approach.initial_radius_km=3650:3660:3"
+
+
+class _Result:
+    def __init__(self, summary):
+        self.summary = summary
+
+
+@pytest.fixture
+def calls(monkeypatch):
+    """simulate() replaced by a stand-in whose e_final is the initial radius in km / 1000, and
+    whose captured_within_limits holds below 3656 km; the list of the scenarios it was given."""
+    seen = []
+
+    def fake(scn, overrides=None, policy=None, **kw):
+        if overrides:
+            scn = scn.replace(**overrides)
+        r_km = scn.approach.initial_radius_m / 1e3
+        seen.append(round(r_km, 6))
+        ok = r_km < 3656.0
+        return _Result({"outcome": "captured" if ok else "escaped", "captured": ok, "bound_orbit": ok,
+                        "captured_within_limits": ok, "e_final": r_km / 1000.0, "max_tension_N": 1.0,
+                        "strength_N": 2.0})
+
+    monkeypatch.setattr(simulate_mod, "simulate", fake)
+    return seen
+
+
+def _sweep(capsys, out, *extra):
+    return run_cli(capsys, ["sweep", "paper_calibrated", "--param", AXIS, "--executor", "serial",
+                            "--out", str(out), "--json", *FAST, *extra])
+
+
+def _rows(out):
+    return list(csv.DictReader((Path(out) / "sweep.csv").open(newline="")))
+
+
+# --- an earlier sweep's rows ------------------------------------------------------------------------
+def test_sweep_refuses_to_replace_an_earlier_sweep_without_overwrite(tmp_path, capsys, calls):
+    assert _sweep(capsys, tmp_path)[0] == 0
+    before = (tmp_path / "sweep.csv").read_text()
+    assert len(_rows(tmp_path)) == 3 and len(calls) == 3
+    rc, _, err = _sweep(capsys, tmp_path, "--set", "approach.eccentricity=1.5")
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert "--overwrite" in err and "not empty" in err
+    assert (tmp_path / "sweep.csv").read_text() == before and len(calls) == 3
+    rc, _, err = _sweep(capsys, tmp_path, "--overwrite", "--resume")
+    assert rc == 2 and "choose one" in err
+    assert _sweep(capsys, tmp_path, "--overwrite")[0] == 0 and len(calls) == 6
+    assert len(_rows(tmp_path)) == 3
+    # the API refuses an existing CSV too
+    with pytest.raises(ValueError, match="exists.*--resume.*--overwrite"):
+        studies.sweep("paper_calibrated", [AXIS], executor="serial", overrides=FAST[1::2],
+                      csv_path=tmp_path / "sweep.csv")
+
+
+def test_sweep_records_its_arguments_and_resume_refuses_other_ones(tmp_path, capsys, calls):
+    assert _sweep(capsys, tmp_path)[0] == 0
+    rec = json.loads((tmp_path / "sweep.json").read_text())
+    assert rec["arguments"]["param"] == [AXIS]
+    assert rec["arguments"]["set"] == {"model.kind": "rigid", "model.n_elements": 5}
+    assert rec["arguments"]["policy"] == "passive" and rec["scenario"]["model"]["kind"] == "rigid"
+    n = len(calls)
+    for extra, fragments in ((["--set", "model.n_elements=6"], ["--set was", "'model.n_elements': 5",
+                                                                 "'model.n_elements': 6"]),
+                             (["--policy", "rate:1"], ["--policy was 'passive', now 'rate:1'"])):
+        rc, _, err = _sweep(capsys, tmp_path, "--resume", *extra)
+        assert rc == 2 and len(err.strip().splitlines()) == 1, err
+        assert "another sweep's rows" in err and all(f in err for f in fragments), err
+    assert len(calls) == n and len(_rows(tmp_path)) == 3
+    # the same arguments resume (nothing left to run)
+    assert _sweep(capsys, tmp_path, "--resume")[0] == 0 and len(calls) == n
+
+
+def test_resume_refuses_a_scenario_file_that_changed_naming_the_key(tmp_path, capsys, calls):
+    src = (ROOT / "configs/scenarios/paper_calibrated.yaml").read_text().replace(
+        "base: paper_table1.yaml", f"base: {ROOT / 'configs/scenarios/paper_table1.yaml'}")
+    scn = tmp_path / "s.yaml"
+    scn.write_text(src)
+    out = tmp_path / "out"
+    argv = ["sweep", str(scn), "--param", AXIS, "--executor", "serial", "--out", str(out), "--json", *FAST]
+    assert run_cli(capsys, argv)[0] == 0
+    scn.write_text(src + "\nmission:\n  tension_limit_fraction: 0.5\n")
+    rc, _, err = run_cli(capsys, [*argv, "--resume"])
+    assert rc == 2 and "mission.tension_limit_fraction was 0.8, now 0.5" in err, err
+
+
+def test_resume_drops_a_torn_last_row_and_runs_its_point_again(tmp_path, capsys, calls):
+    assert _sweep(capsys, tmp_path)[0] == 0
+    full = _rows(tmp_path)
+    path = tmp_path / "sweep.csv"
+    with path.open(newline="") as fh:
+        text = fh.read()
+    for cut in (len(text) - 7, len(text) - 2):  # inside the last row; just before its line end
+        path.write_text(text[:cut], newline="")
+        del calls[:]
+        rc, out, err = _sweep(capsys, tmp_path, "--resume")
+        assert rc == 0, err
+        assert calls == [3660.0]  # the torn row's point, and only it
+        assert _rows(tmp_path) == full and len(strict_json(out)) == 3
+
+
+def test_resume_without_a_record_checks_the_columns_and_warns(tmp_path, capsys, calls):
+    assert _sweep(capsys, tmp_path)[0] == 0
+    (tmp_path / "sweep.json").unlink()
+    with pytest.warns(UserWarning, match="no record"):
+        assert _sweep(capsys, tmp_path, "--resume")[0] == 0
+    assert (tmp_path / "sweep.json").is_file()
+
+
+# --- axes checked before the first run ---------------------------------------------------------------
+@pytest.mark.parametrize("axis, fragment", [
+    ("tether.alpha0_deg=0:400:3", r"--param tether.alpha0_deg=0:400:3: the value 400 is not allowed"),
+    ("model.n_elements=1:200:3", r"--param model.n_elements=1:200:3: the value 100.5 is not allowed"),
+    ("tether.nope=1:2:2", r"--param tether.nope=.*unknown key 'nope'"),
+    ("nosection.x=1:2:2", r"--param nosection.x=.*unknown section"),
+])
+def test_sweep_checks_every_value_of_every_axis_before_running(axis, fragment, tmp_path, capsys, calls):
+    rc, _, err = run_cli(capsys, ["sweep", "paper_calibrated", "--param", "approach.initial_radius_km=3650:3660:2",
+                                  "--param", axis, "--executor", "serial", "--out", str(tmp_path), *FAST])
+    assert rc == 2 and calls == [] and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert __import__("re").search(fragment, err), err
+    assert "--set" not in err
+
+
+def test_corridor_names_param_for_an_unknown_key(capsys, calls):
+    rc, _, err = run_cli(capsys, ["corridor", "paper_calibrated", "--param", "tether.nope", "--range", "1", "2", *FAST])
+    assert rc == 2 and "--param tether.nope" in err and "--set" not in err and calls == []
+
+
+# --- corridor edges -------------------------------------------------------------------------------------
+def test_corridor_says_when_no_edge_was_found_within_the_range(capsys, calls):
+    # the stand-in succeeds below 3656 km: from 3650 the corridor runs past the range's low end
+    rc, out, _ = run_cli(capsys, ["corridor", "paper_calibrated", "--param", "approach.initial_radius_km",
+                                  "--range", "3650", "3660", "--scan", "5", *FAST])
+    assert rc == 0
+    assert "lower edge no edge found: succeeds down to the range's end 3650" in out
+    assert "upper edge 3655.99" in out or "upper edge 3656" in out
+    assert "width at least" in out and "widen --range" in out
+    rc, out, _ = run_cli(capsys, ["corridor", "paper_calibrated", "--param", "approach.initial_radius_km",
+                                  "--range", "3650", "3660", "--scan", "5", "--json", *FAST])
+    res = strict_json(out)
+    assert res["lower_edge_found"] is False and res["upper_edge_found"] is True and res["outside_lower"] is None
+    rc, out, _ = run_cli(capsys, ["corridor", "paper_calibrated", "--param", "approach.initial_radius_km",
+                                  "--range", "3640", "3660", "--scan", "5", *FAST])
+    assert "no edge found" in out and "lower edge no" in out
+    rc, out, _ = run_cli(capsys, ["corridor", "paper_calibrated", "--param", "approach.initial_radius_km",
+                                  "--range", "3657", "3660", "--scan", "3", *FAST])
+    assert "no within-limits corridor" in out
+
+
+# --- Ctrl-C on a Dask sweep -------------------------------------------------------------------------------
+@pytest.mark.slow
+def test_ctrl_c_on_a_dask_sweep_is_one_line_and_exit_130(tmp_path):
+    """SIGINT to the foreground process group (what Ctrl-C sends) mid-sweep on a local Dask cluster:
+    one line on stderr, exit 130, the finished rows kept, no worker left."""
+    pytest.importorskip("distributed")
+    psutil = pytest.importorskip("psutil")
+    cmd = [sys.executable, "-m", "tether_env.cli", "sweep", "paper_calibrated",
+           "--param", "approach.initial_radius_km=3650:3670:400", "--out", str(tmp_path), "--json",
+           "--executor", "dask", "--workers", "2", *FAST]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    path = tmp_path / "sweep.csv"
+    try:
+        t0 = time.monotonic()
+        while not (path.is_file() and len(path.read_text().splitlines()) > 3):
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() - t0 < 300, "no rows appeared"
+            time.sleep(0.1)
+        children = psutil.Process(proc.pid).children(recursive=True)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "interrupted by SIGINT" in lines[0] and "--resume" in lines[0], err
+    rows = list(csv.DictReader(path.open()))
+    assert len(rows) >= 3 and all(r["outcome"] in ("captured", "escaped") for r in rows)
+    _, alive = psutil.wait_procs(children, timeout=20)
+    assert not alive, alive
