@@ -3,31 +3,31 @@ Monte Carlo studies. One table serves the Gymnasium environment and ``tether-aer
 
 Each entry perturbs a scenario key (file units) about the scenario's own value:
 
-==================================  ============  ===================================================
-key                                 distribution  why
-==================================  ============  ===================================================
-atmosphere.density_scale            lognormal,    Mars's upper-atmosphere density varies by tens of
-                                    sigma_ln      percent with season, dust and time of day; this
-                                    dispersion.   dominates the outcome (docs/physics.md); the width
-                                    density_      is the scenario's own (default 0.15; benchmark v1
-                                    sigma_ln      sets its own, see its file)
-atmosphere.perturbation             ``gram`` set  Mars-GRAM's density waves: altitude-varying,
-(``gram`` only, instead of          only: GRAM    sigma_ln 0.085 at 60 km, 0.21 at 90 km, 0.31 at
-density_scale)                      profile k or  100 km, correlation exp(-dh / 8.7 km); a pass
-                                    fitted model  sees them as it descends
-approach.initial_radius_km          normal,       navigation: where the pass starts (a few hundred
-                                    sigma 0.2 km  metres)
-tether.alpha0_deg                   normal,       libration phase at the start
-                                    sigma 1 deg
-tether.alphadot0_rad_s              normal, 1 %   spin-rate knowledge
-probe.drag_coefficient              normal, 5 %   free-molecular CD of the bodies and tether
-orbiter.drag_coefficient            normal, 5 %
-tether.drag_coefficient             normal, 5 %
-thermal.emissivity                  uniform       coating ageing
-                                    +-0.05
-thermal.expansion_coefficient_per_K normal,       material scatter
-                                    sigma 1e-6/K
-==================================  ============  ===================================================
+====================================  ============  ===================================================
+key                                   distribution  why
+====================================  ============  ===================================================
+atmosphere.density_scale              lognormal,    Mars's upper-atmosphere density varies by tens of
+                                      sigma_ln      percent with season, dust and time of day; this
+                                      from the      dominates the outcome (docs/physics.md); the width
+                                      dispersion    is the scenario's own (default 0.15; benchmark v1
+                                      section       sets its own, see its file)
+atmosphere.perturbation               ``gram`` set  Mars-GRAM's density waves: altitude-varying,
+(``gram`` only, instead of            only: GRAM    sigma_ln 0.085 at 60 km, 0.21 at 90 km, 0.31 at
+density_scale)                        profile k or  100 km, correlation exp(-dh / 8.7 km); a pass
+                                      fitted model  sees them as it descends
+approach.initial_radius_km            normal,       navigation: where the pass starts (a few hundred
+                                      sigma 0.2 km  metres)
+tether.alpha0_deg                     normal,       libration phase at the start
+                                      sigma 1 deg
+tether.alphadot0_rad_s                normal, 1 %   spin-rate knowledge
+probe.drag_coefficient                normal, 5 %   free-molecular CD of the bodies and tether
+orbiter.drag_coefficient              normal, 5 %
+tether.drag_coefficient               normal, 5 %
+thermal.emissivity                    uniform       coating ageing
+                                      +-0.05
+thermal.expansion_coefficient_per_K   normal,       material scatter
+                                      sigma 1e-6/K
+====================================  ============  ===================================================
 
 ``nominal`` draws the table above. ``none`` draws nothing. Two more sets:
 
