@@ -36,7 +36,7 @@ extensions = [
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 root_doc = "index"
 # physics.md is included by explanation/physics.md; results/generated/*.md by results/index.md
-exclude_patterns = ["_build", "benchmark", "physics.md", "results/generated", "_scripts", "_ext", "**/scratch",
+exclude_patterns = ["_build", "benchmark", "physics.md", "results/generated", "_scripts", "_ext",
                     "Thumbs.db", ".DS_Store"]
 
 myst_enable_extensions = ["colon_fence", "deflist", "dollarmath", "attrs_inline"]
