@@ -1,5 +1,5 @@
-"""The held-out curves of the curriculum runs (agents.train with
-configs/ppo/rate_residual_v1_lagrangian_stack4_curriculum.yaml), per tier, beside the shipped
+"""The held-out curves of the curriculum runs (python -m agents.train with
+studies/curriculum/rate_residual_v1_lagrangian_stack4_curriculum.yaml), per tier, beside the shipped
 stack4 agent's (its training curve on nominal; it never trained on gram, and its best model is
 flown here on the same 64 held-out seeds of both tiers, ~20 s).
 
@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-SHIPPED = HERE.parents[2] / "agents/pretrained/ppo_rate_residual_v1_lagrangian_stack4/evaluations.json"
+SHIPPED = HERE.parents[1] / "agents/pretrained/ppo_rate_residual_v1_lagrangian_stack4/evaluations.json"
 
 
 def shipped_heldout() -> dict:
@@ -29,8 +29,8 @@ def shipped_heldout() -> dict:
     import yaml
     from stable_baselines3 import PPO
 
-    from agents.residual import load_residual
-    from agents.train import evaluate_vec
+    from agents.policies.residual import load_residual
+    from agents.training.ppo import evaluate_vec
 
     run = SHIPPED.parent
     raw = yaml.safe_load((run / "config.yaml").read_text())

@@ -1,4 +1,4 @@
-"""Merge agents.evaluate --out results (results.json) into one compact file: the summaries and the
+"""Merge python -m agents.evaluate --out results (results.json) into one compact file: the summaries and the
 per-seed verdicts, without the trajectories.
 
     python studies/flight_sensors/collect.py OUT.json RUN_DIR [RUN_DIR ...]

@@ -9,8 +9,8 @@ import sys
 
 import numpy as np
 
-from agents.registry import make_policy
-from agents.select_data import fly_held
+from agents.evaluation.registry import make_policy
+from agents.policies.select_data import fly_held
 from tether_env.envs.vector import TetherAerocaptureVectorEnv
 
 tier, seeds = sys.argv[1], [int(s) for s in sys.argv[2].split(",")] if "," in sys.argv[2] else list(range(int(sys.argv[2])))

@@ -8,7 +8,7 @@ Sources, both measurements with the draw known (never training data of any polic
 * ``studies/learned_select/library_bound_eval.json``: the 40 members of
   ``configs/policies/npc_select_v1.yaml`` flown on every evaluation seed; the first member within
   limits is the seed's witness (168 seeds);
-* ``lockstep_optima_150.json`` (beside this file): agents.fit_scheduled.optimum_members (CMA-ES on
+* ``lockstep_optima_150.json`` (beside this file): agents.design.fit_scheduled.optimum_members (CMA-ES on
   the robust score, 240 episodes per seed, reel held until 150 s) on the 19 seeds the free ceiling
   flies within limits and no member does; its feasible optima are witnesses too.
 A seed without a witness gets the full search. The ceiling re-flies every witness (nothing is taken
@@ -19,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.flyer import KNOT_TIMES
-from agents.select_data import member_knots
-from agents.train_select import library_members
+from agents.policies.flyer import KNOT_TIMES
+from agents.policies.select_data import member_knots
+from agents.training.select import library_members
 from tether_env.envs.core import build_config
 
 HERE = Path(__file__).parent
-ROOT = HERE.parents[2]
+ROOT = HERE.resolve().parents[1]
 
 vmax = build_config(scenario="control_benchmark_v1", model="lumped").command_range[1]
 bound = json.loads((ROOT / "studies/learned_select/library_bound_eval.json").read_text())

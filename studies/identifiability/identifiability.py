@@ -1,6 +1,6 @@
 """When can a policy know the draw? The Cramer-Rao bound of the dispersed keys from the held record.
 
-    python -m agents.identifiability --scenario control_benchmark_v1 --dispersions nominal --seeds 200
+    python studies/identifiability/identifiability.py --scenario control_benchmark_v1 --dispersions nominal --seeds 200
         [--levels 1 0.1 0.01] [--out studies/identifiability]
 
 The ceiling (agents.evaluation.ceiling) flies each seed with its draw known from t = 0; on the corridor's edges
@@ -278,7 +278,7 @@ def _rounded(x):
 def main(argv=None) -> int:
     from agents.evaluation.evaluate import eval_seeds
 
-    ap = argparse.ArgumentParser(prog="python -m agents.identifiability", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python studies/identifiability/identifiability.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default="control_benchmark_v1")
     ap.add_argument("--dispersions", default="nominal", choices=("nominal", "hard"))
     ap.add_argument("--seeds", type=int, default=200, help="the first N evaluation seeds (1..1000)")
@@ -286,7 +286,7 @@ def main(argv=None) -> int:
                     help="noise levels, x the flight-like sigmas (> 0)")
     ap.add_argument("--fd-step-z", type=float, default=0.1, help="central-difference step, prior sigmas (0.001..1)")
     ap.add_argument("--ceiling", default=None,
-                    help="the ceiling's per-seed file (agents.ceiling --export; default configs/ceiling/<scenario>-"
+                    help="the ceiling's per-seed file (python -m agents.ceiling --export; default configs/ceiling/<scenario>-"
                          "<dispersions>-lumped.json where it exists); with --held-ceiling, the seeds lost by "
                          "holding are listed ('none' to skip)")
     ap.add_argument("--held-ceiling", default=None,
@@ -333,7 +333,7 @@ def main(argv=None) -> int:
         res["lost_by_holding"] = lost_by_holding(res, files[0], files[1], res["lost_by_holding_level"])
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    res["command"] = "python -m agents.identifiability " + " ".join(sys.argv[1:] if argv is None else argv)
+    res["command"] = "python studies/identifiability/identifiability.py " + " ".join(sys.argv[1:] if argv is None else argv)
     (out / "identifiability.json").write_text(json.dumps(_rounded(res)))  # 4 digits: ~0.6 MB, not 1.5
     plot(res, out / "identifiability.png")
     text = summary(res)

@@ -1,4 +1,4 @@
-# Residual PPO on the early-payout schedule (configs/policies/early_payout_5.yaml), otherwise as
+# Residual PPO on the early-payout schedule (early_payout_5.yaml, beside this file), otherwise as
 # rate_lumped_limits.yaml: the action corrects the schedule by up to +-10 m/s (residual_scale 0.5).
 # Tried (seed 8, 550k steps, 21 min on one core): held-out within-limits rate 23-27 %, no better than
 # the plain agent (29 %), so not shipped. (The base schedule was picked from a family by its rate on
@@ -12,7 +12,7 @@
 #     the best open-loop policy under dispersions, instead of 12 m/s of noise;
 #   * more steps and 128 held-out seeds per evaluation (64 gave +-5 % noise on the rates).
 TetherAerocapture-v0:
-  residual_schedule: configs/policies/early_payout_5.yaml
+  residual_schedule: early_payout_5.yaml   # beside this file
   residual_scale: 0.5
   env_kwargs:
     scenario: control_benchmark

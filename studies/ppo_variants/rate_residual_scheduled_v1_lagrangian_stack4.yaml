@@ -1,6 +1,6 @@
 # PPO-Lagrangian with a 4-frame stack, residual on the drag-scheduled selection (benchmark v1): as
 # rate_residual_v1_lagrangian_stack4.yaml (the learner, the stack, the budget), but the residual adds
-# to the plan of configs/policies/scheduled_v1.yaml (agents/scheduled.py: the reel holds to 150 s,
+# to the plan of configs/policies/scheduled_v1.yaml (agents/policies/scheduled.py: the reel holds to 150 s,
 # the energy lost by then picks one member of a 60-schedule family) instead of to one open-loop
 # schedule. Why: the two fail on different evaluation seeds (one of them within limits on 162/200),
 # and the plan flown with a zero residual at this 10 s control step (its mean over each step, no

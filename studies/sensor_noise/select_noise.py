@@ -1,6 +1,6 @@
 """How much of the learned selector survives sensor noise (a study; the environment has none).
 
-    python -m agents.select_noise --run agents/pretrained/select_v1 --config configs/select/select_v1.yaml
+    python studies/sensor_noise/select_noise.py --run agents/pretrained/select_v1 --config configs/select/select_v1.yaml
         [--levels 0 0.01 0.03 0.1 0.3 1] [--draws 5] [--out studies/sensor_noise]
 
 Both selectors (identify-and-select and the learned one) read a noise-free record; a flight system
@@ -156,7 +156,7 @@ def plot(res: dict, path: Path) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m agents.select_noise", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python studies/sensor_noise/select_noise.py", description=__doc__.split("\n")[0])
     ap.add_argument("--run", default="agents/pretrained/select_v1")
     ap.add_argument("--config", default="configs/select/select_v1.yaml")
     ap.add_argument("--levels", type=float, nargs="+", default=list(LEVELS))

@@ -17,7 +17,7 @@ def test_the_noise_study_at_level_zero_is_the_evaluation():
     from select_noise import study
 
     res = study(SHIPPED, "configs/select/select_v1.yaml", levels=[0.0], draws=1, retrain=False, progress=False)
-    rows = json.load(open("docs/benchmark/learned_select/nominal.json"))["rows"]["select:runs/select/seed1"]
+    rows = json.load(open("studies/learned_select/nominal.json"))["rows"]["select:runs/select/seed1"]
     assert res["rows"][0]["shipped_mean"] == np.mean([r["within_limits"] for r in rows])
 
 

@@ -1,6 +1,6 @@
 import json, numpy as np, yaml
-from agents.train_select import library_members
-from agents.select_data import member_knots
+from agents.training.select import library_members
+from agents.policies.select_data import member_knots
 old = np.load("runs/select/select_v1.npz"); new = np.load("runs/edge/new_train.npz")
 assert np.array_equal(old["seeds"], new["seeds"]) and np.array_equal(old["records"], new["records"])
 members = library_members({"_path": "configs/select/select_v1.yaml", "library": "configs/policies/npc_select_v1.yaml"})

@@ -1,5 +1,5 @@
 import json, sys, numpy as np
-from agents.learned_select import LearnedSelect
+from agents.policies.learned_select import LearnedSelect
 ev = np.load("runs/edge/new_eval.npz")
 b = json.load(open("studies/learned_select/library_bound_eval.json"))
 F = np.concatenate([np.array(b["feasible"]), ev["feasible"]], axis=1)

@@ -1,9 +1,9 @@
-"""Scratch step 2: greedy pick of new members from the training optima, flown on all training seeds
+"""Working script, step 2: greedy pick of new members from the training optima, flown on all training seeds
 and the evaluation seeds (bound); writes the extended library and the combined data cache."""
 import json, sys
 import numpy as np
-from agents.select_data import fly_dataset, member_knots
-from agents.flyer import BatchFlyer
+from agents.policies.select_data import fly_dataset, member_knots
+from agents.policies.flyer import BatchFlyer
 K = int(sys.argv[1])
 c = np.load("runs/edge/train_cover.npz"); M = c["M"]; X = c["X"]; opt_seeds = c["opt_seeds"]
 opt = {o["seed"]: o for o in json.load(open("runs/edge/train_optima.json"))["optima"]}
@@ -21,7 +21,7 @@ d = np.load("runs/select/select_v1.npz")
 seeds = [int(s) for s in d["seeds"]]
 nd = fly_dataset("control_benchmark_v1", "nominal", new, seeds, "runs/edge/new_train.npz", progress=False)
 print("train new members done", flush=True)
-from agents.evaluate import eval_seeds
+from agents.evaluation.evaluate import eval_seeds
 ev = fly_dataset("control_benchmark_v1", "nominal", new, eval_seeds(200), "runs/edge/new_eval.npz", progress=False)
 b = json.load(open("studies/learned_select/library_bound_eval.json"))
 F_old = np.array(b["feasible"]); F_new = ev["feasible"]

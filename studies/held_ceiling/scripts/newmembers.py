@@ -1,9 +1,9 @@
-"""Scratch: held-150 optima on the training seeds (60-499) no library member flies within limits,
+"""Working script, step 1: held-150 optima on the training seeds (60-499) no library member flies within limits,
 then each optimum flown on all those seeds (a coverage matrix for a greedy pick)."""
 import json, sys, time
 import numpy as np
-from agents.fit_scheduled import optimum_members
-from agents.flyer import BatchFlyer, KNOT_TIMES
+from agents.design.fit_scheduled import optimum_members
+from agents.policies.flyer import BatchFlyer, KNOT_TIMES
 d = np.load("runs/select/select_v1.npz")
 seeds = d["seeds"]; F = d["feasible"]
 unc = [int(s) for s, f in zip(seeds, F) if s >= 60 and not f.any()]

@@ -1,5 +1,5 @@
 import json, sys, time
-from agents.fit_scheduled import optimum_members
+from agents.design.fit_scheduled import optimum_members
 seeds=json.load(open("runs/edge/uncovered.json"))
 sense=float(sys.argv[1]); budget=int(sys.argv[2])
 t=time.time()

@@ -1,9 +1,9 @@
-"""Scratch: does a common early action (knots 0-150 s fixed to a prefix for every seed) leave more
+"""Working script: does a common early action (knots 0-150 s fixed to a prefix for every seed) leave more
 training seeds flyable (suffix optimised per seed with the draw known) than holding the reel?"""
 import json, sys, time
 import numpy as np, cma
-from agents.flyer import KNOT_TIMES, POPSIZE, BatchFlyer, robust_score
-from agents.ceiling import structured_starts
+from agents.policies.flyer import KNOT_TIMES, POPSIZE, BatchFlyer, robust_score
+from agents.evaluation.ceiling import structured_starts
 prefix = np.array([float(v) for v in sys.argv[1].split(",")]) / 50.0   # m/s at 0, 50, 100, 150 s
 budget = int(sys.argv[2])
 d = np.load("runs/select/select_v1.npz"); s = d["seeds"]; F = d["feasible"]
