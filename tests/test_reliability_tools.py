@@ -208,3 +208,11 @@ def test_ctrl_c_on_a_dask_sweep_is_one_line_and_exit_130(tmp_path):
     assert len(rows) >= 3 and all(r["outcome"] in ("captured", "escaped") for r in rows)
     _, alive = psutil.wait_procs(children, timeout=20)
     assert not alive, alive
+
+
+def test_monte_carlo_sweep_refuses_a_draw_the_scenario_does_not_allow_before_running(tmp_path, capsys, calls):
+    rc, _, err = run_cli(capsys, ["sweep", "paper_calibrated", "--dispersions", "nominal", "--samples", "3",
+                                  "--executor", "serial", "--out", str(tmp_path), *FAST,
+                                  "--set", "thermal.expansion_coefficient_per_K=1e-3"])
+    assert rc == 2 and calls == [] and len(err.strip().splitlines()) == 1
+    assert "dispersions 'nominal': key 'thermal.expansion_coefficient_per_K'" in err

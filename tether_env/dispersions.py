@@ -44,18 +44,25 @@ thermal.expansion_coefficient_per_K   normal,       material scatter
   0.25) and the entry radius's sigma 0.5 km.
 
 Values are clipped to the scenario's allowed ranges where a tail could leave them (emissivity to
-(0, 1], drag coefficients and density scale to >= 0).
+(0, 1], drag coefficients and density scale to >= 0); an angle outside its range is the same angle a
+turn away (:data:`ANGLES`: ``tether.alpha0_deg`` 360.14 is 0.14); the normal draws are truncated at
+:data:`TAIL` sigmas. So every draw lies in a range known before the first one, and :func:`check`
+(the environment calls it at make) refuses a scenario whose value sits so near a limit of its key
+that a draw could leave what the scenario allows, naming the key: a legal scenario never fails at
+a reset.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import typing
 
 import numpy as np
 
 from tether_env.physics.density_perturbation import N_PROFILES as N_GRAM_PROFILES
-from tether_env.scenario import to_dict
+from tether_env.scenario import Scenario, ScenarioError, to_dict
 
 #: name -> list of (scenario key, kind, parameter); kinds: "lognormal" (sigma of ln), "normal_abs"
 #: (sigma in the key's unit), "normal_rel" (sigma as a fraction of the value), "uniform_abs" (half-width),
@@ -93,6 +100,98 @@ BOUNDS = {
     "orbiter.drag_coefficient": (0.0, math.inf),
     "tether.drag_coefficient": (0.0, math.inf),
 }
+
+
+#: angle keys and their period (file units): a drawn angle outside the scenario's allowed range is
+#: wrapped into it by whole turns (the same libration phase)
+ANGLES = {"tether.alpha0_deg": 360.0}
+
+#: normal draws (``normal_abs``, ``normal_rel``) are truncated at this many sigmas (a draw beyond
+#: it, one in 5e8, is set to it): the range :func:`check` validates at make is then every draw's
+TAIL = 6.0
+
+
+def _truncated(dev: float, sigma: float) -> float:
+    """A normal deviate of width ``sigma`` limited to +-TAIL sigma (unchanged inside, to the bit)."""
+    lim = TAIL * sigma
+    return dev if abs(dev) <= lim else math.copysign(lim, dev)
+
+
+@functools.lru_cache(maxsize=None)
+def _allowed_range(key: str) -> tuple[float, float]:
+    """The range (file units) the scenario schema allows for ``key`` (-inf, inf where unbounded)."""
+    section, name = key.split(".")
+    for f in dataclasses.fields(typing.get_type_hints(Scenario)[section]):
+        if f.metadata["key"] == name:
+            lo, hi = f.metadata["lo"], f.metadata["hi"]
+            return (-math.inf if lo is None else float(lo)), (math.inf if hi is None else float(hi))
+    raise KeyError(key)  # pragma: no cover - table is static
+
+
+def legal(key: str, value: float) -> float:
+    """A drawn ``value`` of ``key`` made one the scenario allows where a tail could leave it: an
+    angle (:data:`ANGLES`) wrapped by whole turns into the key's range, the keys of :data:`BOUNDS`
+    clipped to them; a value already inside is returned as it is."""
+    period = ANGLES.get(key)
+    if period is not None:
+        lo, hi = _allowed_range(key)
+        if value > hi:
+            value -= period * math.ceil((value - hi) / period)
+        elif value < lo:
+            value += period * math.ceil((lo - value) / period)
+    lo, hi = BOUNDS.get(key, (-math.inf, math.inf))
+    return float(min(max(value, lo), hi))
+
+
+def offset(key: str, value: float, base: float) -> float:
+    """``value - base``, for an angle the shorter way round (a wrapped draw is near its base)."""
+    d = value - base
+    period = ANGLES.get(key)
+    if period is not None and abs(d) > 0.5 * period:
+        d = (d + 0.5 * period) % period - 0.5 * period
+    return d
+
+
+def draw_range(scenario, key: str, kind: str, par: float | str) -> tuple[float, float]:
+    """The smallest and largest value (file units) a draw of ``key`` (``kind``, ``par``: a table
+    entry) can take about the scenario's value, before :func:`legal`."""
+    raw = scenario.raw if scenario.raw else to_dict(scenario)
+    section, field = key.split(".")
+    base, w = float(raw[section][field]), width(scenario, par)
+    ends = {"lognormal": (base * math.exp(-TAIL * w), base * math.exp(TAIL * w)),
+            "normal_abs": (base - TAIL * w, base + TAIL * w),
+            "normal_rel": (base * (1.0 - TAIL * w), base * (1.0 + TAIL * w)),
+            "uniform_abs": (base - w, base + w)}[kind]
+    return min(ends), max(ends)
+
+
+def check(name: str, scenario, build=None) -> None:
+    """ScenarioError naming the key unless every draw of set ``name`` gives a scenario ``scenario``
+    allows: each key at either end of its :func:`draw_range` (made :func:`legal`), the others at
+    the scenario's values, validated as a file is (the schema's ranges and the cross-field checks,
+    each of which bounds one key from one side, so the ends decide). ``build``: also called on
+    each end's scenario (the environment builds its model and initial state there: a spin too fast
+    for the tether to hold is the model's limit, not the schema's); its ScenarioError or ValueError
+    is reported the same way."""
+    if name not in DISPERSIONS:
+        raise ValueError(f"dispersions: {name!r} is not one of {', '.join(DISPERSIONS)}")
+    for key, kind, par in DISPERSIONS[name]:
+        if kind == "gram":
+            continue
+        lo, hi = draw_range(scenario, key, kind, par)
+        for end in (lo, hi):
+            try:
+                at_end = scenario.replace(**{key: legal(key, end)})
+                if build is not None:
+                    build(at_end)
+            except (ScenarioError, ValueError) as exc:
+                what = {"lognormal": "lognormal", "normal_abs": "normal", "normal_rel": "normal",
+                        "uniform_abs": "uniform"}[kind]
+                reach = f" (+-{TAIL:g} sigma)" if kind != "uniform_abs" else ""
+                raise ScenarioError(
+                    f"dispersions {name!r}: key '{key}' is drawn {what} about the scenario's value, from "
+                    f"{lo:g} to {hi:g}{reach}, and the scenario does not allow all of it ({exc}); move "
+                    f"the value away from the limit, or use dispersions='none'") from None
 
 
 def names() -> list[str]:
@@ -142,15 +241,14 @@ def draw(name: str, rng: np.random.Generator, scenario, eval_index: int | None =
         if kind == "lognormal":
             value = base * math.exp(rng.normal(0.0, par))
         elif kind == "normal_abs":
-            value = base + rng.normal(0.0, par)
+            value = base + _truncated(rng.normal(0.0, par), par)
         elif kind == "normal_rel":
-            value = base * (1.0 + rng.normal(0.0, par))
+            value = base * (1.0 + _truncated(rng.normal(0.0, par), par))
         elif kind == "uniform_abs":
             value = base + rng.uniform(-par, par)
         else:  # pragma: no cover - table is static
             raise ValueError(kind)
-        lo, hi = BOUNDS.get(key, (-math.inf, math.inf))
-        out[key] = float(min(max(value, lo), hi))
+        out[key] = legal(key, value)
     return out
 
 
@@ -174,7 +272,8 @@ def prior_table(scenario, keys, dispersions: str = "nominal") -> list[tuple[str,
 
 def from_z(prior, z) -> dict[str, float]:
     """File-unit overrides of the draw ``z`` (prior sigmas per row of ``prior``, :func:`prior_table`;
-    a uniform half-width w has sigma w / sqrt 3), clipped to :data:`BOUNDS` as :func:`draw` clips."""
+    a uniform half-width w has sigma w / sqrt 3), made :func:`legal` as :func:`draw` makes its
+    values (clipped to :data:`BOUNDS`, an angle wrapped)."""
     out = {}
     for (key, kind, base, w), zi in zip(prior, z, strict=True):
         zi = float(zi)
@@ -186,8 +285,7 @@ def from_z(prior, z) -> dict[str, float]:
             v = base * (1.0 + w * zi)
         else:  # uniform_abs
             v = base + w / math.sqrt(3.0) * zi
-        lo, hi = BOUNDS.get(key, (-math.inf, math.inf))
-        out[key] = float(min(max(v, lo), hi))
+        out[key] = legal(key, v)
     return out
 
 
@@ -200,7 +298,7 @@ def to_z(prior, values: dict) -> np.ndarray:
         if kind == "lognormal":
             z.append(math.log(v / base) / w)
         elif kind == "normal_abs":
-            z.append((v - base) / w)
+            z.append(offset(key, v, base) / w)
         elif kind == "normal_rel":
             z.append((v / base - 1.0) / w)
         else:  # uniform_abs

@@ -278,6 +278,7 @@ def sweep(scenario: Scenario | str, axes: list[str] | None = None, *, dispersion
         rng = np.random.default_rng(seed)
         for point in points:
             base = scn.replace(**point) if point else scn
+            disp.check(dispersions, base)  # before any run: a draw the scenario does not allow
             for i in range(samples):
                 draw = disp.draw(dispersions, rng, base)
                 jobs.append((scn, {**draw, **point}, policy, {"sample": i}))

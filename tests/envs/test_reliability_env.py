@@ -329,3 +329,80 @@ def test_vector_reset_takes_an_int_a_list_or_an_array_of_seeds():
     fresh = TetherAerocaptureVectorEnv(2, model="dumbbell")
     with pytest.raises(gym.error.ResetNeeded, match="lane 0"):
         lanes_measurements(fresh.batch, [0, 1])
+
+
+# --- dispersions that stay inside what the scenario allows -------------------------------------------
+def test_a_dispersed_angle_near_its_limit_wraps_and_every_reset_runs():
+    """alpha0 359.5 deg with the nominal 1-deg libration draw: a third of the draws were above the
+    scenario's 360 and failed at reset; the same angle a turn away is drawn instead, and its
+    z-score is the short way round."""
+    from tether_env.envs.core import DISPERSION_KEYS
+
+    env = TetherAerocaptureEnv(model="dumbbell", dispersions="nominal", observation="full",
+                               overrides={"tether.alpha0_deg": 359.5})
+    j = len(env.cfg.obs_names) - len(DISPERSION_KEYS) + DISPERSION_KEYS.index("tether.alpha0_deg")
+    drawn = []
+    for seed in range(200):
+        obs, info = env.reset(seed=seed)
+        a0 = info["dispersion"]["tether.alpha0_deg"]
+        assert -360.0 <= a0 <= 360.0 and env.scenario.tether.alpha0_rad == pytest.approx(np.radians(a0))
+        assert abs(obs[j]) < 6.01  # one sigma is 1 deg
+        drawn.append(a0)
+    assert sum(a < 1.0 for a in drawn) > 30  # the wrapped ones, just past a full turn
+    venv = TetherAerocaptureVectorEnv(4, model="dumbbell", dispersions="nominal",
+                                      overrides={"tether.alpha0_deg": 359.5, "run.max_time_s": 2.0})
+    venv.reset(seed=0)
+    for _ in range(12):  # episodes of 2 steps: autoresets mid-run draw again
+        venv.step(np.zeros((4, 1)))
+
+
+@pytest.mark.parametrize("key, value", [("tether.alphadot0_rad_s", 0.19),  # the spin limit of the tether: 0.1918
+                                        ("thermal.expansion_coefficient_per_K", 1e-3),
+                                        ("approach.initial_radius_km", "periapsis + 1")])
+def test_a_value_a_draw_could_carry_out_of_range_is_refused_at_make_by_key(key, value):
+    """Either end of a key's draw (+-6 sigma for a normal, the half-width for a uniform) must be a
+    scenario the file would allow and the model could start from; otherwise make refuses naming the
+    key, not some later reset."""
+    from tether_env.scenario import ScenarioError, load_scenario
+
+    if value == "periapsis + 1":  # the entry radius: a cross-field limit (at or above the periapsis)
+        scn = load_scenario("control_benchmark_v1")
+        value = scn.approach.semi_major_axis_m * (1.0 - scn.approach.eccentricity) / 1e3 + 1.0
+    gym.make("TetherAerocaptureDumbbell-v1", overrides={key: value})  # legal without dispersions
+    with pytest.raises(ScenarioError, match=rf"dispersions 'nominal': key '{key}' is drawn .* from .* to "):
+        gym.make("TetherAerocaptureDumbbell-v1", dispersions="nominal", overrides={key: value})
+
+
+def test_a_curriculum_set_is_checked_before_its_first_draw():
+    from tether_env.scenario import ScenarioError, load_scenario
+
+    scn = load_scenario("control_benchmark_v1")
+    near = scn.approach.semi_major_axis_m * (1.0 - scn.approach.eccentricity) / 1e3 + 2.0  # 6 x 0.2 km fits
+    env = TetherAerocaptureEnv("control_benchmark_v1", model="dumbbell", dispersions="nominal",
+                               overrides={"approach.initial_radius_km": near})
+    env.reset(seed=0)
+    env._batch.tier_chooser = lambda lane: "hard"  # 0.5 km sigma: 3 km does not
+    with pytest.raises(ScenarioError, match="dispersions 'hard': key 'approach.initial_radius_km'"):
+        env.reset(seed=1)
+
+
+def test_normal_draws_are_truncated_at_the_checked_range_and_the_transform_wraps():
+    from tether_env import dispersions as disp
+    from tether_env.scenario import load_scenario
+
+    class Extreme:  # every normal deviate 100 sigma out
+        def normal(self, loc, scale):
+            return 100.0 * scale
+
+        def uniform(self, lo, hi):
+            return hi
+
+    scn = load_scenario("control_benchmark_v1")
+    d = disp.draw("nominal", Extreme(), scn)
+    raw = scn.raw
+    assert d["approach.initial_radius_km"] == raw["approach"]["initial_radius_km"] + disp.TAIL * 0.2
+    assert d["tether.alphadot0_rad_s"] == raw["tether"]["alphadot0_rad_s"] * (1.0 + disp.TAIL * 0.01)
+    near = scn.replace(**{"tether.alpha0_deg": 359.5})
+    prior = disp.prior_table(near, ["tether.alpha0_deg"])
+    v = disp.from_z(prior, [2.0])["tether.alpha0_deg"]
+    assert v == pytest.approx(1.5) and disp.to_z(prior, {"tether.alpha0_deg": v})[0] == pytest.approx(2.0)

@@ -259,6 +259,7 @@ def build_config(scenario="control_benchmark", model: str = "lumped", action_mod
     if ov["model.kind"] != model:
         raise ValueError(f"overrides['model.kind'] = {ov['model.kind']!r} contradicts model={model!r}")
     scn = load_scenario(scenario, ov)
+    disp.check(dispersions, scn, build=_build_initial)  # here, naming the key, rather than at some reset
     if scn.integrator.method not in FIXED_STEP_METHODS:
         raise ScenarioError(f"{scn.source}: key 'integrator.method': value {scn.integrator.method!r} is not "
                             f"supported by the environment; it steps the fixed-step kernels, use one of {FIXED_STEP_METHODS}")
@@ -285,6 +286,11 @@ def build_config(scenario="control_benchmark", model: str = "lumped", action_mod
         obs_names=tuple(names), limits=lim, sensors=sensors)
 
 
+def _build_initial(scn: Scenario) -> None:
+    """Build ``scn``'s model and its initial state (what a reset does with a drawn scenario)."""
+    make_model(scn).initial_state()
+
+
 def dispersion_zscores(scenario: Scenario, values: dict) -> np.ndarray:
     """(value - nominal) / sigma of each key of :data:`DISPERSION_KEYS` (0 where not drawn)."""
     raw = scenario.raw
@@ -297,7 +303,7 @@ def dispersion_zscores(scenario: Scenario, values: dict) -> np.ndarray:
         par = disp.width(scenario, par)
         sigma = {"lognormal": abs(base) * par, "normal_abs": par, "normal_rel": abs(base) * par,
                  "uniform_abs": par}.get(kind, 0.0)
-        out[j] = (values[key] - base) / sigma if sigma > 0.0 else 0.0
+        out[j] = disp.offset(key, values[key], base) / sigma if sigma > 0.0 else 0.0
     return out
 
 
@@ -444,6 +450,7 @@ class Batch:
         #: None, or a callable ``lane -> dispersion set name`` asked at every reset which set the
         #: lane's new episode draws from (a training curriculum, agents.training.curriculum); None: cfg's
         self.tier_chooser = None
+        self._checked_tiers = {cfg.dispersions}  # the dispersion sets checked against cfg.scenario
 
     # --- lanes ---------------------------------------------------------------------------------
     def install(self, i: int, model) -> None:
@@ -529,6 +536,9 @@ class Batch:
         cfg = self.cfg
         base = cfg.scenario
         tier = cfg.dispersions if self.tier_chooser is None else self.tier_chooser(i)
+        if tier not in self._checked_tiers:  # a curriculum's other set: checked as make checks cfg's
+            disp.check(tier, base, build=_build_initial)
+            self._checked_tiers.add(tier)
         values = disp.draw(tier, rng, base, eval_index=eval_index)
         extra = {}
         if options:
