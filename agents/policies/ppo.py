@@ -88,6 +88,37 @@ def push_frame(stack: np.ndarray, obs: np.ndarray) -> np.ndarray:
     return stack.reshape(stack.shape[:-2] + (-1,))
 
 
+#: the file of a training run (agents.training.ppo) that says whether it finished:
+#: ``{"complete": true|false, "steps": N, "reason": "finished" | "running" | "SIGTERM" | ...}``
+RUN_STATUS = "status.json"
+
+
+def run_status(run: Path) -> str | None:
+    """Why the training run in folder ``run`` is not usable (None: it is): marked incomplete in its
+    :data:`RUN_STATUS`, or without ``model.zip``. A run without the status file but with its
+    ``model.zip`` (the runs made before it existed, such as the shipped ones) is complete."""
+    import json
+
+    run = Path(run)
+    status = run / RUN_STATUS
+    if status.is_file():
+        try:
+            st = json.loads(status.read_text())
+            complete, steps, reason = st["complete"], int(st.get("steps", 0)), str(st.get("reason", "unknown"))
+        except (OSError, ValueError, KeyError, TypeError):
+            return f"its {RUN_STATUS} is unreadable"
+        if complete is not True:
+            if reason == "running":
+                return "not finished: still training, or killed before it could say so"
+            if reason.startswith("error"):
+                return f"stopped by an error ({reason.partition(': ')[2] or 'unknown'}) at {steps:,} steps"
+            saved = "" if st.get("saved", True) else ", the model not saved"
+            return f"stopped by {reason} at {steps:,} steps{saved}"
+    if not (run / "model.zip").is_file():
+        return "no model.zip: training did not finish"
+    return None
+
+
 class PPOPolicy(Policy):
     """A trained stable-baselines3 PPO agent as a :class:`Policy`.
 
@@ -127,6 +158,10 @@ class PPOPolicy(Policy):
         if not (run / "config.yaml").is_file():
             raise ValueError(f"ppo:{path}: {run} has no config.yaml (a run directory of agents.training.ppo holds "
                              f"config.yaml, model.zip / best_model.zip and the VecNormalize statistics)")
+        problem = run_status(run)
+        if problem is not None:
+            raise ValueError(f"ppo:{path}: the training run is incomplete ({problem}); train it to the end "
+                             f"(python -m agents.train ... --overwrite) or fly another run")
         if p.is_dir():
             model_file = run / f"{which}_model.zip" if (run / f"{which}_model.zip").exists() else run / "model.zip"
         else:
