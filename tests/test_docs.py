@@ -303,13 +303,18 @@ def test_every_results_file_makes_a_table():
         res = leaderboard.load(name)
         for policy, s in res["summaries"].items():
             if not s.get("ceiling"):
-                assert f"`{policy}`" in text and f"{s['within_limits_rate']:.3f}" in text, (name, policy)
+                assert leaderboard.label(policy) in text and f"{s['within_limits_rate']:.3f}" in text, (name, policy)
+    specs = leaderboard.policies_table()
+    for name in tables:
+        for policy, s in leaderboard.load(name)["summaries"].items():
+            assert s.get("ceiling") or f"`{policy}`" in specs, policy
 
 
 def test_the_scenario_key_page_follows_the_schema(monkeypatch):
     import dataclasses
 
     import tether_docs
+
     from tether_env import scenario as S
 
     page = tether_docs.scenario_keys_page()
@@ -325,11 +330,13 @@ def test_the_scenario_key_page_follows_the_schema(monkeypatch):
 
 def test_the_env_pages_carry_the_docstring_sections():
     import tether_docs
+
     from tether_env.envs import ENV_SPECS
     from tether_env.envs.aerocapture import TetherAerocaptureEnv
 
     _, sections = tether_docs.docstring_sections(TetherAerocaptureEnv.__doc__)
-    assert {"Action Space", "Observation Space", "Rewards", "Episode End", "Info", "Arguments", "Version History"} <= set(sections)
+    wanted = {"Action Space", "Observation Space", "Rewards", "Episode End", "Info", "Arguments", "Version History"}
+    assert wanted <= set(sections)
     for env_id in ENV_SPECS:
         page = tether_docs.env_page(env_id)
         assert page.startswith(f"(env-{env_id.lower()})=\n# {env_id}\n")
@@ -339,6 +346,7 @@ def test_the_env_pages_carry_the_docstring_sections():
 
 def test_the_cli_page_names_every_command():
     import tether_docs
+
     from agents.__main__ import COMMANDS
 
     page = tether_docs.cli_page()

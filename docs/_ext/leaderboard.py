@@ -67,17 +67,28 @@ def training_cost(spec: str, root: Path = ROOT) -> str:
             s = json.loads((run / "train_log.json").read_text())
             lo, hi = s["train_seeds"]
             fit = s["wall_s"]["fit"] if isinstance(s["wall_s"], dict) else s["wall_s"]
-            return f"{s['members']} schedules flown on {hi - lo} training seeds, fit {_minutes(fit)}"
+            return f"{s['members']} schedules x {hi - lo} training seeds flown, fit {_minutes(fit)}"
     except (OSError, KeyError, TypeError, ValueError):
         return "-"
     return "-"
 
 
 def label(spec: str, bold: bool = False) -> str:
-    name = LABELS.get(spec)
-    if bold and name:
-        name = f"**{name}**"
-    return f"{name}<br>`{spec}`" if name else f"`{spec}`"
+    """The policy's name in a table (its spec in :func:`policies_table`)."""
+    name = LABELS.get(spec) or f"`{spec}`"
+    return f"**{name}**" if bold else name
+
+
+def policies_table(results: Path = RESULTS) -> str:
+    """Every policy of the results files: its name and the ``--policy`` spec that flies it."""
+    specs: list[str] = []
+    for name in all_tables(results):
+        for p, s in load(name, results)["summaries"].items():
+            if not s.get("ceiling") and p not in specs:
+                specs.append(p)
+    lines = ["| policy | `--policy` spec |", "|---|---|"]
+    lines += [f"| {LABELS.get(p, '-')} | `{p}` |" for p in specs]
+    return "\n".join(lines) + "\n"
 
 
 def load(name: str, results: Path = RESULTS) -> dict:
@@ -99,7 +110,7 @@ def table(res: dict, root: Path = ROOT) -> str:
     policies = [p for p, s in summ.items() if not s.get("ceiling")]
     base = policies[0] if policies else None
     head = ["policy", "within limits [95 % CI]", "share of ceiling", "share of held ceiling",
-            f"paired vs {base}: +won / -lost (McNemar p)", "training cost"]
+            f"vs {base}: +/- (p)", "training cost"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 
     def share(s: dict, key: str, own: bool) -> str:
@@ -116,8 +127,7 @@ def table(res: dict, root: Path = ROOT) -> str:
         if not s.get("ceiling"):
             continue
         held = bool(s.get("hold_until_s"))
-        what = (f"held ceiling: the best with the draw known, reel held to {s['hold_until_s']:g} s" if held
-                else "ceiling: the best schedule with the draw known")
+        what = f"held ceiling (reel held to {s['hold_until_s']:g} s)" if held else "ceiling"
         lines.append(f"| *{what}* | {rate(s)} | {share(s, 'ceiling_share', not held)} | "
                      f"{share(s, 'held_ceiling_share', held)} | - | - |")
     for p in sorted(policies, key=lambda p: (-summ[p]["within_limits_rate"], policies.index(p))):
@@ -149,38 +159,45 @@ def readme_current(text: str) -> str | None:
 
 
 def plot(path: Path, results: Path = RESULTS) -> Path:
-    """The leaderboard chart: within-limits rate with its 95 % interval per policy, one panel per
-    results file, the ceilings as lines."""
+    """The leaderboard chart: each policy's within-limits rate with its 95 % interval, one panel per
+    results file, the ceilings as vertical lines."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     names = list(all_tables(results))
-    fig, axes = plt.subplots(1, len(names), figsize=(3.6 * len(names), 4.4), sharey=True, squeeze=False)
-    for ax, name in zip(axes[0], names, strict=True):
+    ncol = 2 if len(names) > 1 else 1
+    nrow = (len(names) + ncol - 1) // ncol
+    fig, axes = plt.subplots(nrow, ncol, figsize=(6.2 * ncol, 2.9 * nrow), sharex=True, squeeze=False)
+    for ax in axes.flat[len(names):]:
+        ax.set_visible(False)
+    for ax, name in zip(axes.flat, names, strict=False):
         res = load(name, results)
         summ = res["summaries"]
         pols = [p for p, s in summ.items() if not s.get("ceiling")]
+        pols.sort(key=lambda p: summ[p]["within_limits_rate"])
         rates = [summ[p]["within_limits_rate"] for p in pols]
         err = [[r - summ[p]["within_limits_ci95"][0] for p, r in zip(pols, rates, strict=True)],
                [summ[p]["within_limits_ci95"][1] - r for p, r in zip(pols, rates, strict=True)]]
         short = [LABELS.get(p, p).split(" (")[0] for p in pols]
-        colors = ["0.6" if p == "passive" else f"C{i}" for i, p in enumerate(pols)]
-        ax.bar(range(len(pols)), rates, yerr=err, color=colors, capsize=3)
-        for _key, s in summ.items():
+        colors = ["0.65" if p == "passive" else "C0" for p in pols]
+        ax.barh(range(len(pols)), rates, xerr=err, color=colors, capsize=3, height=0.6)
+        for s in summ.values():
             if s.get("ceiling"):
                 held = bool(s.get("hold_until_s"))
-                ax.axhline(s["within_limits_rate"], color="k", ls="--" if held else "-", lw=1,
-                           label="held ceiling" if held else "ceiling")
+                ax.axvline(s["within_limits_rate"], color="C3" if held else "k", ls="--" if held else "-", lw=1.2,
+                           label=f"{'held ceiling' if held else 'ceiling'} {s['within_limits_rate']:.3f}")
         tier, sensors = SETTINGS.get(name, (res["dispersions"], "?"))
-        ax.set_title(f"{tier}, {sensors} sensors", fontsize=10)
-        ax.set_xticks(range(len(pols)), short, rotation=60, ha="right", fontsize=8)
-        ax.set_ylim(0, 1)
-        ax.grid(axis="y", alpha=0.3)
-    axes[0][0].set_ylabel("within limits (95 % interval)")
-    axes[0][0].legend(fontsize=8, loc="lower left")
-    fig.suptitle("TetherAerocapture-v1: share of the 200 evaluation seeds flown within the working limits", fontsize=11)
+        ax.set_title(f"{tier} tier, {sensors} sensors", fontsize=10)
+        ax.set_yticks(range(len(pols)), short, fontsize=8)
+        ax.set_xlim(0, 1)
+        ax.grid(axis="x", alpha=0.3)
+        ax.legend(fontsize=7, loc="lower right")
+    for ax in axes[-1]:
+        ax.set_xlabel("within limits, share of 200 evaluation seeds (95 % interval)", fontsize=8)
+    fig.suptitle("TetherAerocapture-v1 leaderboard (grey: the passive tether, the paper's open-loop baseline)",
+                 fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

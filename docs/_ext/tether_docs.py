@@ -113,11 +113,13 @@ def env_page(env_id: str) -> str:
     slug = env_id.lower()
     lines = [f"(env-{slug})=", f"# {env_id}", ""]
     model_words = {"lumped": "the 3-D thermo-elastic lumped-mass tether", "dumbbell": "the 2-D dumbbell"}[kind]
-    lines += [f"{model_words.capitalize()} on the `{scenario}` scenario.", ""]
+    lines += [f"{model_words[0].upper()}{model_words[1:]} on the `{scenario}` scenario.", ""]
+    if summary:
+        lines += [conv(summary), ""]
     if env_id.endswith("-v1"):
         lines += [f"```{{image}} /_static/env_frame_{slug}.png", f":alt: a rendered frame of {env_id}", "```", ""]
     lines += [
-        "| | |", "|---|---|",
+        "| property | value |", "|---|---|",
         "| Action space | `Box(-1.0, 1.0, (1,), float32)` |",
         f"| Observation space | `Box({-OBS_BOUND:.1f}, {OBS_BOUND:.1f}, ({cfg_m.obs_dim},), float32)` "
         f"(`observation=\"full\"`: `({cfg_f.obs_dim},)`) |",
@@ -144,8 +146,6 @@ def env_page(env_id: str) -> str:
         f"| time limit (`run.max_time_s`) | {_fmt_num(scn.run.max_time_s, 's')} |",
         "",
     ]
-    if summary:
-        lines += [conv(summary), ""]
     order = ["Description", "Action Space", "Observation Space", "Rewards", "Starting State", "Episode End",
              "Info", "Vectorised use", "Arguments", "Version History"]
     for head in order + [h for h in sections if h not in order]:
@@ -398,6 +398,8 @@ def process_docstring(app, what, name, obj, options, lines):
         if ln.strip() and set(ln.strip()) <= set("-=~^") and len(ln.strip()) >= 3 and title.strip() \
                 and len(ln.rstrip()) < len(title.rstrip()) and not set(title.strip()) <= set("-=~^"):
             lines[i] = ln.rstrip()[0] * len(title.rstrip()) if not ln[0].isspace() else ln
+    for i, ln in enumerate(lines):  # ``x: `` (a literal ending in a space) is not reST: trim it
+        lines[i] = re.sub(r"``(.+?)``", lambda m: f"``{m.group(1).rstrip()}``", ln)
     for i, ln in enumerate(lines):
         if "|" in ln and not ln.lstrip().startswith(("* -", "- ", ".. ")) and not _TABLE_SEP.match(ln):
             lines[i] = escape_pipes(ln)
@@ -555,6 +557,8 @@ def leaderboards_page() -> str:
         tier, sensors = leaderboard.SETTINGS.get(name, (name, ""))
         head = f"{tier_names.get(tier, tier)}, {sensors} sensors" if sensors else name
         lines += [f"## {head}", "", text, ""]
+    if lines:
+        lines += ["## The policies", "", leaderboard.policies_table(DOCS / "results"), ""]
     return "\n".join(lines).rstrip() + "\n" if lines else "No results files are in `docs/results/` yet.\n"
 
 
