@@ -216,3 +216,38 @@ def test_monte_carlo_sweep_refuses_a_draw_the_scenario_does_not_allow_before_run
                                   "--set", "thermal.expansion_coefficient_per_K=1e-3"])
     assert rc == 2 and calls == [] and len(err.strip().splitlines()) == 1
     assert "dispersions 'nominal': key 'thermal.expansion_coefficient_per_K'" in err
+
+
+# --- resources said up front ------------------------------------------------------------------------
+def test_simulate_refuses_a_recording_that_cannot_fit_before_any_step(capsys, monkeypatch):
+    monkeypatch.setattr(simulate_mod, "available_memory_bytes", lambda: 1e9)
+
+    def never(*a, **k):
+        raise AssertionError("stepped before checking the recording's size")
+
+    monkeypatch.setattr(simulate_mod, "_sample_compiled", never)
+    monkeypatch.setattr(simulate_mod, "_sample_python", never)
+    rc, _, err = run_cli(capsys, ["simulate", "paper_calibrated", *FAST, "--set", "run.output_dt_s=1e-5"])
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert "run.output_dt_s" in err and "1e-05" in err and "GB" in err and "1 GB of memory available" in err
+    with pytest.raises(ValueError, match=r"about 9\.9\d GB in memory"):  # 24 floats x 5.2e7 samples
+        simulate_mod.simulate("paper_calibrated", [*FAST[1::2], "run.output_dt_s=1e-5"])
+
+
+def test_sweep_counts_the_runs_that_go_at_once(tmp_path, capsys, monkeypatch, calls):
+    # 24 floats a sample at 0.001 s over a ~520 s pass: ~0.1 GB, ~0.2 GB with its copy; four need ~0.8 GB
+    monkeypatch.setattr(simulate_mod, "available_memory_bytes", lambda: 0.6e9)
+    argv = ["sweep", "paper_calibrated", "--param", "approach.initial_radius_km=3650:3660:4", "--out", str(tmp_path),
+            *FAST, "--set", "run.output_dt_s=0.001"]
+    rc, _, err = run_cli(capsys, [*argv, "--executor", "process", "--workers", "4"])
+    assert rc == 2 and "for each of 4 runs at once" in err and calls == []
+    rc, _, err = run_cli(capsys, [*argv, "--executor", "serial", "--json"])
+    assert rc == 0, err
+    assert len(calls) == 4
+
+
+@pytest.mark.parametrize("command", [["simulate", "paper_calibrated"], ["sweep", "paper_calibrated", "--param", AXIS],
+                                     ["reproduce", "--quick"]])
+def test_an_empty_out_path_is_refused(command, capsys, calls):
+    rc, _, err = run_cli(capsys, [*command, "--out", ""])
+    assert rc == 2 and "--out ''" in err and calls == []

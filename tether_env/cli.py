@@ -61,6 +61,8 @@ def _cmd_simulate(args) -> int:
     from tether_env.scenario import load_scenario
     from tether_env.simulate import dumps_json, simulate
 
+    if args.out is not None and not args.out.strip():
+        raise ValueError("--out '': expected a folder (leave --out out to write nothing)")
     scn = load_scenario(args.scenario, args.set)
     if args.out:  # before the run: a refused or unwritable folder must not cost a simulation
         prepare_out_dir(args.out, owned=SIMULATE_FILES + PLOT_FILES, overwrite=args.overwrite)
@@ -159,6 +161,8 @@ def build_parser() -> argparse.ArgumentParser:
 def _cmd_reproduce(args) -> int:
     from tether_env.reproduce import reproduce
 
+    if not str(args.out).strip():
+        raise ValueError("--out '': expected a folder")
     path = reproduce(args.out, quick=args.quick)
     print(f"report: {path}")
     return 0

@@ -10,6 +10,7 @@ ends early only on a numerical blow-up or an impact with the surface.
 from __future__ import annotations
 
 import math
+import os
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -73,17 +74,65 @@ def expected_pass_time_s(scn: Scenario) -> float:
     return min(t + scn.run.settle_time_s, scn.run.max_time_s)
 
 
-def _warn_recording_size(scn: Scenario, n_values: int) -> None:
-    """Warn when the pass would record more than RECORD_WARN_BYTES (``n_values`` floats a sample)."""
-    per_sample = 8 * n_values
+#: the recording's peak memory over its size: the sampled blocks and their joined copy
+RECORD_PEAK_FACTOR = 2.0
+
+
+def available_memory_bytes() -> float | None:
+    """The memory this machine can give a new allocation now, bytes (psutil's ``available`` when
+    installed, else Linux's MemAvailable, else the free physical pages); None if none can be read."""
+    try:
+        import psutil
+
+        return float(psutil.virtual_memory().available)
+    except ImportError:
+        pass
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def recording_bytes(scn: Scenario, n_values: int) -> tuple[float, float]:
+    """(samples, bytes) of the time series a pass of ``scn`` records with ``n_values`` floats a
+    sample: the expected pass (:func:`expected_pass_time_s`) over ``run.output_dt_s``."""
     n = expected_pass_time_s(scn) / scn.run.output_dt_s + 1.0
-    size = per_sample * n
+    return n, 8.0 * n_values * n
+
+
+def model_record_values(model: TetherModel, record_states: bool = False) -> int:
+    """The floats one recorded sample of ``model`` holds (the orbit keys, the model's own record,
+    the command; plus the state vector with ``record_states``)."""
+    n = len(rec.ORBIT_KEYS) + sum(math.prod(shape) for _, shape in model.record_layout()) + 1
+    return n + (model.layout.n_state if record_states else 0)
+
+
+def check_recording(scn: Scenario, n_values: int, parallel: int = 1) -> None:
+    """Refuse before any step a pass whose recording (``n_values`` floats a sample, ``parallel``
+    passes at once) cannot fit in the memory available now (ValueError naming run.output_dt_s,
+    with the estimate); warn (RecordingSizeWarning) above RECORD_WARN_BYTES."""
+    n, size = recording_bytes(scn, n_values)
+    text = (f"{scn.source}: key 'run.output_dt_s': value {scn.run.output_dt_s:g} s records about {n:.3g} samples "
+            f"of {8 * n_values / 1e3:.3g} kB over the pass, about {size / 1e9:.3g} GB in memory and in timeseries.npz")
+    need = RECORD_PEAK_FACTOR * size * max(1, int(parallel))
+    avail = available_memory_bytes()
+    if avail is not None and need > avail:
+        runs = f" for each of {parallel} runs at once" if parallel > 1 else ""
+        raise ValueError(f"{text}; with the copy made as it is assembled that needs about {need / 1e9:.3g} GB{runs}, "
+                         f"more than the {avail / 1e9:.3g} GB of memory available; a larger run.output_dt_s "
+                         f"records less (about {scn.run.output_dt_s * need / avail:.3g} s or more fits)")
     if size > RECORD_WARN_BYTES:
-        warnings.warn(
-            f"{scn.source}: key 'run.output_dt_s': value {scn.run.output_dt_s:g} s records about {n:.3g} samples "
-            f"of {per_sample / 1e3:.3g} kB over the pass, about {size / 1e9:.3g} GB in memory and in timeseries.npz "
-            f"(warning above {RECORD_WARN_BYTES / 1e6:.0f} MB); a larger run.output_dt_s records less",
-            RecordingSizeWarning, stacklevel=4)
+        warnings.warn(f"{text} (warning above {RECORD_WARN_BYTES / 1e6:.0f} MB); a larger run.output_dt_s records less",
+                      RecordingSizeWarning, stacklevel=3)
+
+
 
 
 @dataclass
@@ -192,6 +241,8 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
     pol.reset(scn)
     wall0 = time.perf_counter()
     model = make_model(scn)
+    # before any step: a recording that cannot fit in memory is refused, with its estimate
+    check_recording(scn, model_record_values(model, record_states))
     limits = {mode: deployer.command_range(scn.deployer, scn.tether, mode) for mode in deployer.MODES}
     y = model.initial_state()
     ig = scn.integrator
@@ -277,7 +328,6 @@ def _sample_python(scn: Scenario, model: TetherModel, integ: Integrator, command
         row["command"] = command({k: row[k] for k in policies.MEASUREMENTS})
 
     row = record(0.0, integ.y)
-    _warn_recording_size(scn, sum(np.size(v) for v in row.values()))
     apply_policy(row)
     outcome = None
     t_exit = math.nan  # the exit time (tether_env.outcomes.track_exit), NaN until the pass is out
@@ -329,7 +379,6 @@ def _sample_compiled(scn: Scenario, model: TetherModel, integ: Integrator, comma
     sizes = [math.prod(shape) for _, shape in layout]
     width = sum(sizes)
     n_state = model.layout.n_state
-    _warn_recording_size(scn, width - 1 + (n_state if record_states else 0))
     per_row = 8 * (width + (n_state if record_states else 0))
     expected = int(expected_pass_time_s(scn) / dt_out) + 2
     cap = max(16, min(expected, int(SAMPLE_BUFFER_BYTES / per_row)))

@@ -284,6 +284,7 @@ def sweep(scenario: Scenario | str, axes: list[str] | None = None, *, dispersion
                 jobs.append((scn, {**draw, **point}, policy, {"sample": i}))
     else:
         jobs = [(scn, point, policy, {}) for point in points]
+    _check_memory(scn, points, executor, workers, address, len(jobs))
     id_cols: list[str] = []
     for _, ov, _, meta in jobs:
         for k in (*meta, *ov):
@@ -354,6 +355,32 @@ def sweep(scenario: Scenario | str, axes: list[str] | None = None, *, dispersion
         _write_rows(rows, columns, tmp)
         os.replace(tmp, csv_path)
     return rows
+
+
+def _check_memory(scn: Scenario, points: list[dict], executor: str, workers: int | None, address: str | None,
+                  n_jobs: int) -> None:
+    """Before the first run: every point's recording, times the runs that go at once on this
+    machine, must fit in its memory (:func:`tether_env.simulate.check_recording`; not checked for a
+    remote Dask cluster, whose memory is elsewhere)."""
+    from tether_env.physics.registry import make_model
+    from tether_env.simulate import check_recording, model_record_values
+
+    if executor == "dask" and address:
+        return
+    if executor == "serial" or (executor == "process" and (workers or 1) == 1):
+        parallel = 1
+    else:
+        parallel = workers or (2 if executor == "dask" else os.cpu_count() or 1)
+    parallel = max(1, min(parallel, n_jobs))
+    for point in points:
+        at = scn.replace(**point) if point else scn
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the size warning is each run's to give
+            try:
+                model = make_model(at)
+            except (ValueError, ScenarioError):
+                continue  # a point that cannot be built is a row with its error
+            check_recording(at, model_record_values(model), parallel=parallel)
 
 
 def check_axis(scn: Scenario, text: str, key: str, values) -> None:
