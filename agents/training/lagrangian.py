@@ -29,15 +29,19 @@ def parse(cfg, where: str = "lagrangian") -> dict | None:
         return None
     if not isinstance(cfg, dict):
         raise ValueError(f"{where}: expected a mapping with keys {', '.join(KEYS)}, got {cfg!r}")
-    unknown = set(cfg) - set(KEYS)
+    unknown = [k for k in cfg if k not in KEYS]
     if unknown:
-        raise ValueError(f"{where}: unknown key '{sorted(unknown)[0]}'; allowed: {', '.join(KEYS)}")
+        raise ValueError(f"{where}: unknown key {str(unknown[0])!r}; allowed: {', '.join(KEYS)}")
     out = {}
     for key, (default, (lo, hi)) in KEYS.items():
+        raw = cfg.get(key, default)
         try:
-            v = float(cfg.get(key, default))
-        except (TypeError, ValueError):
-            raise ValueError(f"{where}.{key}: {cfg.get(key)!r} is not a number; allowed [{lo:g}, {hi:g})") from None
+            if isinstance(raw, bool):
+                raise TypeError
+            v = float(raw)
+        except (TypeError, ValueError, OverflowError):
+            text = repr(raw) if len(repr(raw)) <= 60 else repr(raw)[:57] + "..."
+            raise ValueError(f"{where}.{key}: {text} is not a number; allowed [{lo:g}, {hi:g})") from None
         if not (lo <= v < hi):
             raise ValueError(f"{where}.{key}: {v:g} is outside the allowed range [{lo:g}, {hi:g})")
         out[key] = v

@@ -45,7 +45,7 @@ import yaml
 
 from agents.policies.ppo import RUN_STATUS, push_frame, run_status
 from agents.policies.residual import ResidualBase, base_to_action
-from agents.training.schema import ACTIVATIONS, OUR_KEYS, PPO_KEYS, SCHEMA, eval_tiers, one_line, rounding_note, show
+from agents.training.schema import ACTIVATIONS, OUR_KEYS, PPO_KEYS, SCHEMA, eval_tiers, read_yaml, rounding_note, show
 from agents.training.schema import validate as validate_keys
 from tether_env.envs import ENV_IDS, env_id_kwargs
 from tether_env.envs.aerocapture import EVAL_SEED_BASE
@@ -59,24 +59,6 @@ DEFAULT_ENV_ID = "TetherAerocapture-v1"
 PROG = "python -m agents.train"
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """PyYAML's safe loader, refusing a key given twice in one mapping (PyYAML keeps the last)."""
-
-    def construct_mapping(self, node, deep=False):
-        seen = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            try:
-                dup = key in seen
-            except TypeError:  # unhashable: the base class says so
-                continue
-            if dup:
-                raise yaml.constructor.ConstructorError(None, None, f"key {show(key)} is given twice",
-                                                        key_node.start_mark)
-            seen.add(key)
-        return super().construct_mapping(node, deep)
-
-
 def read_config(path: str | Path, env_id: str | None = None) -> tuple[Path, str, object]:
     """(the file, the env id, its entry as written): the file read as YAML and the entry picked;
     ValueError (one line naming the file, the id or ``--env-id``). ``path`` may be a shipped name
@@ -86,20 +68,7 @@ def read_config(path: str | Path, env_id: str | None = None) -> tuple[Path, str,
     if env_id is not None and env_id not in ENV_IDS:
         raise ValueError(f"--env-id: {show(env_id)} is not an environment id; allowed: {', '.join(ENV_IDS)}")
     path = find(path) or Path(path)
-    if not path.is_file():
-        raise ValueError(f"--config: {str(path)!r}: no such file" + (" (a folder)" if path.is_dir() else ""))
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"--config: {str(path)!r}: cannot read it as text ({one_line(exc)})") from None
-    try:
-        raw = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a safe loader
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
-        raise ValueError(f"{path}: not valid YAML: {one_line(exc.problem or exc.context or exc)}{at}") from None
-    except (yaml.YAMLError, RecursionError, ValueError) as exc:
-        raise ValueError(f"{path}: not valid YAML: {one_line(exc)}") from None
+    raw = read_yaml(path)
     if not isinstance(raw, dict) or not raw:
         raise ValueError(f"{path}: expected a mapping keyed by environment id ({', '.join(ENV_IDS)}), got {show(raw)}")
     entries = {k: v for k, v in raw.items() if not (isinstance(k, str) and k.startswith("_"))}  # a run's _run

@@ -65,6 +65,51 @@ def one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
+def _unique_key_loader():
+    import yaml
+
+    class UniqueKeyLoader(yaml.SafeLoader):
+        """PyYAML's safe loader, refusing a key given twice in one mapping (PyYAML keeps the last)."""
+
+        def construct_mapping(self, node, deep=False):
+            seen = set()
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=deep)
+                try:
+                    dup = key in seen
+                except TypeError:  # unhashable: the base class says so
+                    continue
+                if dup:
+                    raise yaml.constructor.ConstructorError(None, None, f"key {show(key)} is given twice",
+                                                            key_node.start_mark)
+                seen.add(key)
+            return super().construct_mapping(node, deep)
+
+    return UniqueKeyLoader
+
+
+def read_yaml(path: Path, flag: str = "--config"):
+    """A config file's YAML (safe; a key given twice refused); ValueError, one line naming the file
+    (and the line of a syntax error)."""
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{flag}: {str(path)!r}: no such file" + (" (a folder)" if path.is_dir() else ""))
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{flag}: {str(path)!r}: cannot read it as text ({one_line(exc)})") from None
+    try:
+        return yaml.load(text, Loader=_unique_key_loader())  # noqa: S506 - a safe loader
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+        raise ValueError(f"{path}: not YAML: {one_line(exc.problem or exc.context or exc)}{at}") from None
+    except (yaml.YAMLError, RecursionError, ValueError) as exc:
+        raise ValueError(f"{path}: not YAML: {one_line(exc)}") from None
+
+
 # --- the table -----------------------------------------------------------------------------------
 SCHEMA: dict[str, Key] = {
     # stable-baselines3 PPO's arguments
