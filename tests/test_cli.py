@@ -48,3 +48,28 @@ def test_bad_set_exits_2_with_a_clear_message():
                               capture_output=True, text=True)
         assert proc.returncode == 2, proc.stderr
         assert fragment in proc.stderr
+
+
+def test_policy_ppo_with_a_missing_folder_says_the_folder_does_not_exist(capsys, tmp_path):
+    missing = tmp_path / "no_such_run"
+    rc = main(["simulate", "paper_calibrated", "--set", "model.kind=rigid", "--policy", f"ppo:{missing}"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "does not exist" in err and str(missing) in err
+    assert "expected passive" not in err  # not the list of forms, which says nothing of the folder
+    assert main(["simulate", "paper_calibrated", "--policy", "no-such-policy"]) == 2
+    assert "expected passive" in capsys.readouterr().err
+
+
+def test_thermal_off_lumped_run_skips_the_temperature_plots_and_says_so(capsys, tmp_path):
+    """Without the thermal model the temperatures are the reference temperature by construction:
+    no one-colour map is written, and the listing and summary.json say which plots were left out."""
+    out = tmp_path / "run"
+    assert main(["simulate", "paper_calibrated", "--set", "model.kind=lumped", "--set", "model.n_masses=6",
+                 "--set", "run.max_time_s=40", "--out", str(out)]) == 0
+    listing = capsys.readouterr().out
+    written = {p.name for p in out.iterdir()}
+    assert {"tension_profile.png", "lateral_wave.png", "tension.png"} <= written
+    assert not written & {"temperature.png", "temperature_profile.png", "heat_fluxes.png"}
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["plots_skipped"]) == {"temperature.png", "temperature_profile.png", "heat_fluxes.png"}
+    assert "not plotted" in listing and "temperature_profile.png: the thermal model is off" in listing

@@ -71,8 +71,10 @@ def _cmd_simulate(args) -> int:
         from tether_env.plotting import plot_result
 
         result.save(args.out)
-        files = plot_result(result, args.out)
+        skipped: dict = {}
+        files = plot_result(result, args.out, skipped=skipped)
         result.summary["plots"] = [str(f) for f in files]
+        result.summary["plots_skipped"] = skipped
         (__import__("pathlib").Path(args.out) / "summary.json").write_text(
             dumps_json(result.summary, indent=2) + "\n")
     if args.json:
@@ -80,11 +82,14 @@ def _cmd_simulate(args) -> int:
     else:
         width = max(len(k) for k in result.summary)
         for k, v in result.summary.items():
-            if k == "plots":
+            if k in ("plots", "plots_skipped"):
                 continue
             print(f"{k:<{width}}  {_fmt(v)}")
         if args.out:
-            print(f"{'written to':<{width}}  {args.out} (timeseries.npz, summary.json, PNG plots)")
+            names = ", ".join(Path(f).name for f in result.summary["plots"])
+            print(f"{'written to':<{width}}  {args.out} (timeseries.npz, summary.json, {names})")
+            for name, why in result.summary["plots_skipped"].items():
+                print(f"{'not plotted':<{width}}  {name}: {why}")
     return 0
 
 

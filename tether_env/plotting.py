@@ -21,14 +21,24 @@ PLOT_FILES = ("altitude.png", "eccentricity.png", "tension.png", "libration.png"
               "tension_profile.png", "temperature_profile.png", "heat_fluxes.png", "lateral_wave.png")
 
 
-def plot_result(result, out_dir: str | Path) -> list[Path]:
+def _flat(a: np.ndarray) -> bool:
+    """Whether ``a`` holds one value (or none): a colour map of it would be one colour."""
+    finite = a[np.isfinite(a)]
+    return finite.size == 0 or float(finite.min()) == float(finite.max())
+
+
+def plot_result(result, out_dir: str | Path, skipped: dict | None = None) -> list[Path]:
     """Write the standard PNG plots of a :class:`~tether_env.simulate.SimulationResult`.
 
     Always: ``altitude.png`` (probe and centre of mass), ``eccentricity.png``, ``tension.png``
     (orbiter and probe ends, strength), ``libration.png``, ``temperature.png`` (when the thermal
-    model is on). Lumped model: ``tension_profile.png``, ``temperature_profile.png``,
-    ``heat_fluxes.png`` (probe end, Fig. 14b-c), ``lateral_wave.png`` (Fig. 11).
+    model is on). Lumped model: ``tension_profile.png``, ``temperature_profile.png`` (thermal model
+    on), ``heat_fluxes.png`` (probe end, Fig. 14b-c; thermal model on), ``lateral_wave.png``
+    (Fig. 11). A plot of a quantity the run does not have (the temperatures without the thermal
+    model) or that holds one value throughout is not drawn; ``skipped``, when given, receives
+    ``{file name: why}`` for each.
     """
+    skipped = {} if skipped is None else skipped
     plt = _plt()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -77,7 +87,11 @@ def plot_result(result, out_dir: str | Path) -> list[Path]:
     ax.grid(alpha=0.3)
     save(fig, "libration.png")
 
-    if summ.get("max_temperature_K") is not None:
+    thermal = summ.get("max_temperature_K") is not None
+    no_thermal = "the thermal model is off: the tether stays at its reference temperature"
+    if not thermal:
+        skipped["temperature.png"] = no_thermal
+    else:
         fig, ax = plt.subplots(figsize=(6, 3.5))
         ax.plot(t, s["temperature_max_K"], label="max")
         ax.plot(t, s["temperature_mean_K"], label="mean")
@@ -92,6 +106,13 @@ def plot_result(result, out_dir: str | Path) -> list[Path]:
         pos = (np.arange(n_seg) + 0.5) / n_seg
         for key, name, label in (("tension_profile_N", "tension_profile.png", "tension [N]"),
                                  ("temperature_profile_K", "temperature_profile.png", "temperature [K]")):
+            if key == "temperature_profile_K" and not thermal:
+                skipped[name] = no_thermal
+                continue
+            if _flat(s[key]):
+                skipped[name] = f"{key} holds one value throughout ({float(np.nanmax(s[key])):g})" if np.isfinite(
+                    s[key]).any() else f"{key} was not recorded (no finite values)"
+                continue
             fig, ax = plt.subplots(figsize=(6, 3.5))
             im = ax.pcolormesh(pos, t, s[key], shading="nearest", cmap="viridis")
             fig.colorbar(im, ax=ax, label=label)
@@ -103,7 +124,9 @@ def plot_result(result, out_dir: str | Path) -> list[Path]:
         fig.colorbar(im, ax=ax, label="lateral displacement from chord [m]")
         ax.set(xlabel="position along tether (probe 0 -> orbiter 1)", ylabel="time [s]")
         save(fig, "lateral_wave.png")
-        if summ.get("max_temperature_K") is not None:
+        if not thermal:
+            skipped["heat_fluxes.png"] = no_thermal
+        else:
             from tether_env.physics.thermal import FLUX_NAMES
 
             fig, ax = plt.subplots(figsize=(6, 3.5))

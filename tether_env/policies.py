@@ -330,6 +330,10 @@ def from_spec(spec: str | Policy | None) -> Policy:
         return Schedule.from_file(find(arg) or arg)  # a path, or a shipped configs/... name
     agents = _agent_registry()
     if agents is not None:
+        if text in agents.NAMES or (arg and f"{name}:" in {n.partition("<")[0] for n in agents.NAMES}):
+            # a form the registry knows: its own message says what is wrong (a folder that does
+            # not exist, a file that is not a policy), not this list of forms
+            return agents.make_policy(text)
         try:
             return agents.make_policy(text)
         except ValueError:
