@@ -34,7 +34,7 @@ class _Result:
 @pytest.fixture
 def calls(monkeypatch):
     """simulate() replaced by a stand-in whose e_final is the initial radius in km / 1000, and
-    whose captured_within_limits holds below 3656 km; the list of the scenarios it was given."""
+    whose captured_within_limits holds from 3645 to 3656 km; the initial radii it was given, km."""
     seen = []
 
     def fake(scn, overrides=None, policy=None, **kw):
@@ -42,7 +42,7 @@ def calls(monkeypatch):
             scn = scn.replace(**overrides)
         r_km = scn.approach.initial_radius_m / 1e3
         seen.append(round(r_km, 6))
-        ok = r_km < 3656.0
+        ok = 3645.0 < r_km < 3656.0
         return _Result({"outcome": "captured" if ok else "escaped", "captured": ok, "bound_orbit": ok,
                         "captured_within_limits": ok, "e_final": r_km / 1000.0, "max_tension_N": 1.0,
                         "strength_N": 2.0})
@@ -156,12 +156,12 @@ def test_corridor_names_param_for_an_unknown_key(capsys, calls):
 
 # --- corridor edges -------------------------------------------------------------------------------------
 def test_corridor_says_when_no_edge_was_found_within_the_range(capsys, calls):
-    # the stand-in succeeds below 3656 km: from 3650 the corridor runs past the range's low end
+    # the stand-in succeeds from 3645 to 3656 km: from 3650 the corridor runs past the range's low end
     rc, out, _ = run_cli(capsys, ["corridor", "paper_calibrated", "--param", "approach.initial_radius_km",
                                   "--range", "3650", "3660", "--scan", "5", *FAST])
     assert rc == 0
-    assert "lower edge no edge found: succeeds down to the range's end 3650" in out
-    assert "upper edge 3655.99" in out or "upper edge 3656" in out
+    assert "from 3650 (no edge found: the range's low end still succeeds) to 3656" in out, out
+    assert "(no edge found: the range's high end" not in out
     assert "width at least" in out and "widen --range" in out
     rc, out, _ = run_cli(capsys, ["corridor", "paper_calibrated", "--param", "approach.initial_radius_km",
                                   "--range", "3650", "3660", "--scan", "5", "--json", *FAST])
@@ -169,7 +169,7 @@ def test_corridor_says_when_no_edge_was_found_within_the_range(capsys, calls):
     assert res["lower_edge_found"] is False and res["upper_edge_found"] is True and res["outside_lower"] is None
     rc, out, _ = run_cli(capsys, ["corridor", "paper_calibrated", "--param", "approach.initial_radius_km",
                                   "--range", "3640", "3660", "--scan", "5", *FAST])
-    assert "no edge found" in out and "lower edge no" in out
+    assert "from 3645" in out and "no edge found" not in out and "width at least" not in out, out
     rc, out, _ = run_cli(capsys, ["corridor", "paper_calibrated", "--param", "approach.initial_radius_km",
                                   "--range", "3657", "3660", "--scan", "3", *FAST])
     assert "no within-limits corridor" in out

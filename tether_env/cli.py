@@ -258,13 +258,13 @@ def _cmd_corridor(args) -> int:
         print(f"no {args.criterion} corridor for {args.param} in [{args.range[0]:g}, {args.range[1]:g}] "
               f"({len(res.scan)} scanned values all fail)")
     else:
-        lo = f"{res.lower:.6g}" if res.lower_found else f"no edge found: succeeds down to the range's end {res.lower:.6g}"
-        hi = f"{res.upper:.6g}" if res.upper_found else f"no edge found: succeeds up to the range's end {res.upper:.6g}"
-        print(f"{args.criterion} corridor of {args.param}: lower edge {lo}; upper edge {hi}; width "
-              f"{'at least ' if not (res.lower_found and res.upper_found) else ''}{res.width:.6g} "
-              f"(edges to {res.tolerance:g})")
-        if not (res.lower_found and res.upper_found):
-            print("  the corridor reaches the end of --range there: widen --range to find its edge")
+        lo = f"{res.lower:.6g}" + ("" if res.lower_found else " (no edge found: the range's low end still succeeds)")
+        hi = f"{res.upper:.6g}" + ("" if res.upper_found else " (no edge found: the range's high end still succeeds)")
+        both = res.lower_found and res.upper_found
+        print(f"{args.criterion} corridor of {args.param}: from {lo} to {hi}, width "
+              f"{'' if both else 'at least '}{res.width:.6g} (edges to {res.tolerance:g})")
+        if not both:
+            print("  the corridor goes on past the end of --range: widen --range to find its edge")
     return 0
 
 
