@@ -41,6 +41,8 @@ exclude_patterns = ["_build", "benchmark", "physics.md", "results/generated", "_
 
 myst_enable_extensions = ["colon_fence", "deflist", "dollarmath", "attrs_inline"]
 myst_heading_anchors = 3
+# "--flag" in prose stays two hyphens (no en dash), quotes stay straight
+smartquotes = False
 
 html_theme = "furo"
 html_title = "tether-aerocapture"

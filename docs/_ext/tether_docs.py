@@ -318,7 +318,7 @@ def api_page(package: str) -> str:
     lines = [f"# `{package}`", "", API_PACKAGES[package], ""]
     for mod in package_modules(package):
         is_pkg = hasattr(importlib.import_module(mod), "__path__")
-        lines += [f"## `{mod}`", "", "```{eval-rst}", f".. automodule:: {mod}", "   :members:",
+        lines += [*([f"## `{mod}`", ""] if mod != package else []), "```{eval-rst}", f".. automodule:: {mod}", "   :members:",
                   *(["   :ignore-module-all:"] if is_pkg else []), "```", ""]
     return "\n".join(lines).rstrip() + "\n"
 
@@ -535,11 +535,19 @@ def studies_index(studies_dir: Path) -> str:
         q = re.search(r"\*\*Question\.\*\*\s*(.+?)(?:\n\s*\n|\n\*\*|\Z)", text, re.S)
         a = re.search(r"\*\*Answer\.\*\*\s*(.+?)(?:\n\s*\n|\n\*\*|\Z)", text, re.S)
 
-        def one(m):
-            return " ".join(m.group(1).split()).replace("|", "\\|") if m else "-"
+        def one(m, first: bool = True):
+            if not m:
+                return "-"
+            text = " ".join(m.group(1).split())
+            if first:  # the index shows the first sentence; the study's README has the rest
+                cut = re.search(r"[.?!](?=\s+[A-Z(`*])", text)
+                text = text[: cut.end()] if cut else text
+            if text.endswith(":"):  # the answer goes on in a table
+                text = text[:-1].rstrip() + ": see the study's table."
+            return text.replace("|", "\\|")
 
         name = readme.parent.name
-        head = one(title) if title else name
+        head = one(title, first=False) if title else name
         lines.append(f"| **{head}** (`studies/{name}/`) | {one(q)} | {one(a)} |")
         found += 1
     if not found:
@@ -610,11 +618,19 @@ def _argparse_help_as_text() -> None:
     from docutils import nodes
     from sphinxarg import ext
 
+    def paragraph(text: str):
+        # sphinx-argparse writes the default as ``value``: that part is code, the rest plain text
+        para = nodes.paragraph()
+        for k, piece in enumerate(re.split(r"``(.*?)``", " ".join(text.split()))):
+            if piece:
+                para += nodes.literal(piece, piece) if k % 2 else nodes.Text(piece)
+        return para
+
     def render_list(items, markdown_help, settings=None):
         out = []
         for element in items:
             if isinstance(element, str):
-                out += [nodes.paragraph(text=" ".join(part.split())) for part in element.split("\n\n") if part.strip()]
+                out += [paragraph(part) for part in element.split("\n\n") if part.strip()]
             elif isinstance(element, nodes.definition):
                 out += element
         return out
