@@ -12,6 +12,7 @@ installs packages, runs the test suite or the docs build, or evaluates more than
 
 from __future__ import annotations
 
+import html
 import importlib
 import os
 import re
@@ -374,4 +375,4 @@ def test_the_docs_build_without_warnings(tmp_path):
     from agents.evaluate import build_parser
 
     helptext = next(a.help for a in build_parser()._actions if "--episodes" in a.option_strings)
-    assert helptext in (out / "reference/generated/cli.html").read_text()
+    assert html.escape(helptext, quote=False) in (out / "reference/generated/cli.html").read_text()
