@@ -87,10 +87,11 @@ def test_the_wheel_flies_the_main_job_and_trains_and_evaluates_a_run(wheel_venv)
     ev = _run(venv, outside, env, "tether-agents", "evaluate", "--policy", *specs, "--scenario",
               "control_benchmark_v1", "--episodes", "2", "--workers", "1", "--json", "--out", "eval")
     assert ev.returncode == 0, ev.stderr[-3000:]
-    rows = json.loads((outside / "eval" / "results.json").read_text())["summaries"]
-    assert len(rows) == len(specs)
+    result = json.loads((outside / "eval" / "results.json").read_text())
+    assert list(result["rows"]) == specs  # every policy flew (the ceiling rows come beside them)
+    assert all(len(rows) == 2 for rows in result["rows"].values())
     train = _run(venv, outside, env, "python", "-m", "agents.train", "--config",
-                 "configs/ppo/rate_residual_v1_lagrangian_stack4.yaml", "--total-timesteps", "1024",
+                 "configs/ppo/rate_residual_v1_lagrangian_stack4.yaml", "--total-timesteps", "4096",
                  "--out", "runs", "--name", "tiny", "--no-progress")
     assert train.returncode == 0, train.stderr[-3000:]
     run = outside / "runs" / "tiny"
