@@ -1,7 +1,7 @@
 """Train a PPO agent (stable-baselines3) on the native vector environment.
 
     python -m agents.train --config configs/ppo/rate_residual_v1_lagrangian_stack4.yaml [--total-timesteps N] [--seed S]
-        [--out runs/] [--env-id ID] [--no-progress]
+        [--out runs/] [--name NAME] [--overwrite] [--env-id ID] [--check] [--no-progress]
 
 The config is YAML keyed by environment id (rl-baselines3-zoo style, see ``configs/ppo/``); strings
 are never evaluated (activation functions are names from :data:`ACTIVATIONS`). Training runs on
@@ -23,6 +23,21 @@ training episodes draw from as training goes (:mod:`agents.training.curriculum`)
     evaluations.json   the held-out evaluations during training
     checkpoints/       periodic checkpoints (model + VecNormalize)
     tb/                TensorBoard logs (when tensorboard is installed)
+    summary.json       the steps trained (and asked for), the wall time, the last held-out check
+    status.json        {"complete": true, "steps": N, ...} once finished; false while training or when stopped
+
+Before anything is written, every key of the config is checked against the schema
+(:mod:`agents.training.schema`: type, range, allowed values; ``env_kwargs`` by the environment
+itself) and so are the flags and the run directory (an earlier run there is refused without
+``--overwrite``): a bad one is one line naming the file, the environment id, the key (or flag), the
+value and what is allowed, exit 2. ``--check`` stops there and says what would be trained. The
+steps are whole rollouts (``n_steps x n_envs``, at least one): a count that rounds up is said so
+(``20,000 steps round up to 20,480 (5 rollouts of 4,096)``) and the run records the steps trained.
+SIGINT or SIGTERM stops the learner at its next step: the model so far is saved as the run's
+``model.zip`` and ``vecnormalize.pkl``, ``status.json`` says ``{"complete": false, "steps": N,
+"reason": "SIGTERM"}`` and the command exits 130 / 143 with one line; ``ppo:<run>``
+(:class:`agents.policies.ppo.PPOPolicy`) refuses such a run by name (a signal before training starts
+leaves no run directory).
 """
 
 from __future__ import annotations
@@ -576,6 +591,9 @@ def main(argv: list[str] | None = None) -> int:
     except TrainingInterrupted as exc:
         print(f"{ap.prog}: {exc}", file=sys.stderr)
         return 128 + exc.signum
+    except KeyboardInterrupt:  # SIGINT while importing, before the handler: nothing was written yet
+        print(f"{ap.prog}: stopped by SIGINT before training started; no run directory kept", file=sys.stderr)
+        return 128 + signal.SIGINT
     return 0
 
 
