@@ -107,10 +107,16 @@ def recording_bytes(scn: Scenario, n_values: int) -> tuple[float, float]:
     return n, 8.0 * n_values * n
 
 
-def model_record_values(model: TetherModel, record_states: bool = False) -> int:
+def model_record_values(model: TetherModel, record_states: bool = False) -> int | None:
     """The floats one recorded sample of ``model`` holds (the orbit keys, the model's own record,
-    the command; plus the state vector with ``record_states``)."""
-    n = len(rec.ORBIT_KEYS) + sum(math.prod(shape) for _, shape in model.record_layout()) + 1
+    the command; plus the state vector with ``record_states``); None for a model without a
+    declared record (:meth:`~tether_env.physics.model.TetherModel.record_layout`), whose sample is
+    known once the first one is recorded."""
+    try:
+        layout = model.record_layout()
+    except NotImplementedError:
+        return None
+    n = len(rec.ORBIT_KEYS) + sum(math.prod(shape) for _, shape in layout) + 1
     return n + (model.layout.n_state if record_states else 0)
 
 
@@ -241,8 +247,11 @@ def simulate(scenario: Scenario | str | Path, overrides: dict | list | None = No
     pol.reset(scn)
     wall0 = time.perf_counter()
     model = make_model(scn)
-    # before any step: a recording that cannot fit in memory is refused, with its estimate
-    check_recording(scn, model_record_values(model, record_states))
+    # before any step: a recording that cannot fit in memory is refused, with its estimate (a
+    # model without a declared record: at its first sample, _sample_python)
+    n_values = model_record_values(model, record_states)
+    if n_values is not None:
+        check_recording(scn, n_values)
     limits = {mode: deployer.command_range(scn.deployer, scn.tether, mode) for mode in deployer.MODES}
     y = model.initial_state()
     ig = scn.integrator
@@ -328,6 +337,8 @@ def _sample_python(scn: Scenario, model: TetherModel, integ: Integrator, command
         row["command"] = command({k: row[k] for k in policies.MEASUREMENTS})
 
     row = record(0.0, integ.y)
+    if model_record_values(model, record_states) is None:  # checked by simulate() otherwise
+        check_recording(scn, sum(np.size(v) for v in row.values()))
     apply_policy(row)
     outcome = None
     t_exit = math.nan  # the exit time (tether_env.outcomes.track_exit), NaN until the pass is out

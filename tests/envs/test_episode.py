@@ -165,9 +165,7 @@ def test_state_snapshot_branches_bit_for_bit(kind):
 def test_numerical_failure_is_an_outcome_not_an_exception():
     env = TetherAerocaptureEnv(model="dumbbell", overrides=SHORT)
     obs0, _ = env.reset(seed=0)
-    snap = env.get_state()
-    snap["y"][0] = math.nan
-    env.set_state(snap)
+    env._batch.Y[0, 0] = math.nan  # the state gone non-finite (set_state refuses such a snapshot)
     obs, r, term, trunc, info = env.step(np.zeros(1))
     assert term and info["outcome"] == "numerical_failure" and info["reward_failure"] == -10.0
     assert np.all(np.isfinite(obs)) and math.isfinite(r)
