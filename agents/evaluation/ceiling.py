@@ -46,6 +46,7 @@ import csv
 import json
 import math
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -256,8 +257,8 @@ def run_ceiling(scenario: str, dispersions: str, seeds: list[int], out: Path, *,
     if cfg_file.exists():
         old = json.loads(cfg_file.read_text())
         if old != config:
-            raise SystemExit(f"{cfg_file}: this folder holds a ceiling run with other settings ({old}); "
-                             "use another --out")
+            raise ValueError(f"--out {out}: the folder holds a ceiling run with other settings ({old}); use "
+                             "another --out")
     cfg_file.write_text(json.dumps(config, indent=1))
     todo = [s for s in seeds if not (seed_dir / f"{s}.json").exists()]
     if warm:
@@ -280,41 +281,56 @@ def run_ceiling(scenario: str, dispersions: str, seeds: list[int], out: Path, *,
         if bar is not None:
             bar.update()
 
-    if executor == "serial" or workers <= 1 and executor != "dask":
-        for t in tasks:
-            keep(_task(t))
-    elif executor == "process":
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+    from agents.evaluation.evaluate import Stop, run_pool, signals_held, stop_on_sigterm
 
-        old = os.environ.get("NUMBA_NUM_THREADS")
-        os.environ["NUMBA_NUM_THREADS"] = "1"  # one core per worker; the children inherit it
-        try:
-            with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as ex:
-                futs = [ex.submit(_task, t) for t in tasks]
-                try:
-                    for f in as_completed(futs):
-                        keep(f.result())
-                except KeyboardInterrupt:
-                    for f in futs:
-                        f.cancel()
-                    raise
-        finally:
-            if old is None:
-                os.environ.pop("NUMBA_NUM_THREADS", None)
+    try:
+        with stop_on_sigterm():
+            if executor == "serial" or workers <= 1 and executor != "dask":
+                for t in tasks:
+                    keep(_task(t))
+            elif executor == "process":
+                old = os.environ.get("NUMBA_NUM_THREADS")
+                os.environ["NUMBA_NUM_THREADS"] = "1"  # one core per worker; the children inherit it
+                try:  # the workers end with this process, and are stopped on any exit from here
+                    run_pool(_task, tasks, workers, lambda i, row: keep(row), single_thread=False)
+                finally:
+                    if old is None:
+                        os.environ.pop("NUMBA_NUM_THREADS", None)
+                    else:
+                        os.environ["NUMBA_NUM_THREADS"] = old
+            elif executor == "dask":
+                from distributed import Client, as_completed
+
+                with (Client(address) if address else Client(n_workers=workers, threads_per_worker=1)) as client:
+                    futures = client.map(_task, tasks, pure=False)
+                    try:
+                        for f in as_completed(futures):
+                            keep(f.result())
+                    except BaseException:
+                        client.cancel(futures)
+                        raise
             else:
-                os.environ["NUMBA_NUM_THREADS"] = old
-    elif executor == "dask":
-        from distributed import Client, as_completed
-
-        with (Client(address) if address else Client(n_workers=workers, threads_per_worker=1)) as client:
-            for f in as_completed(client.map(_task, tasks, pure=False)):
-                keep(f.result())
-    else:
-        raise ValueError(f"--executor {executor!r}: expected process, serial or dask")
+                raise ValueError(f"--executor {executor!r}: expected process, serial or dask")
+    except (KeyboardInterrupt, Stop) as exc:
+        with signals_held():
+            if bar is not None:
+                bar.close()
+            signum = exc.signum if isinstance(exc, Stop) else int(signal.SIGINT)
+            done = sum((seed_dir / f"{s}.json").exists() for s in seeds)
+        raise CeilingInterrupted(signum, done, len(seeds), out) from None
     if bar is not None:
         bar.close()
     return summarize(out, seeds, wall_s=time.perf_counter() - t0)
+
+
+class CeilingInterrupted(Exception):
+    """A ceiling run stopped by SIGINT or SIGTERM: the finished seeds are in ``out/seeds`` (a rerun
+    with the same arguments goes on from them)."""
+
+    def __init__(self, signum: int, done: int, total: int, out: Path):
+        self.signum, self.done, self.total, self.out = int(signum), done, total, out
+        super().__init__(f"interrupted by {signal.Signals(self.signum).name}: {done} of {total} seeds finished; "
+                         f"they are in {out}/seeds, rerun the same command to go on from them")
 
 
 def load_rows(out: Path, seeds: list[int] | None = None) -> list[dict]:
@@ -333,7 +349,6 @@ def summarize(out: Path, seeds: list[int], wall_s: float | None = None) -> dict:
     n = len(rows)
     k = sum(r["feasible"] for r in rows)
     fine = [r["fine_step"] for r in rows if r.get("fine_step")]
-    ratios = np.array([f["tension_ratio"] for f in fine]) if fine else np.array([np.nan])
     import cma
 
     summary = {**config, "cma_version": cma.__version__, "seeds": n, "feasible": k, "ceiling": k / n if n else 0.0,
@@ -341,10 +356,8 @@ def summarize(out: Path, seeds: list[int], wall_s: float | None = None) -> dict:
                "reasons": {r: sum(x["reason"] == r for x in rows) for r in REASONS},
                "episodes": int(sum(r["episodes"] for r in rows)),
                "seed_wall_s": float(sum(r["wall_s"] for r in rows)), "wall_s_this_run": wall_s,
-               "fine_step_check": {"n": len(fine), "still_feasible": int(sum(f["feasible"] for f in fine)),
-                                   "tension_ratio_median": float(np.median(ratios)),
-                                   "tension_ratio_min": float(np.min(ratios))}}
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+               "fine_step_check": fine_step_check(fine)}
+    (out / "summary.json").write_text(strict_json(summary, indent=1))
     with open(out / "ceiling.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         keys = sorted({k for r in rows for k in (r.get("dispersion") or {})})
@@ -357,6 +370,25 @@ def summarize(out: Path, seeds: list[int], wall_s: float | None = None) -> dict:
                         b["margin_apoapsis"], *[(r.get("dispersion") or {}).get(k, "") for k in keys]])
     _plot(out, rows)
     return summary
+
+
+def fine_step_check(fine: list[dict]) -> dict:
+    """The summary of the feasible schedules re-flown at the fine step: how many, how many stay
+    feasible, the median and least peak-tension ratio (None, null in JSON, when none was re-flown:
+    ``--verify-step-fraction 0``, or no seed feasible)."""
+    ratios = [float(f["tension_ratio"]) for f in fine]
+    ratios = [r for r in ratios if math.isfinite(r)]
+    return {"n": len(fine), "still_feasible": int(sum(bool(f["feasible"]) for f in fine)),
+            "tension_ratio_median": float(np.median(ratios)) if ratios else None,
+            "tension_ratio_min": float(np.min(ratios)) if ratios else None}
+
+
+def strict_json(obj, **kwargs) -> str:
+    """JSON text with every non-finite number as null (``summary.json``, ``--export``: valid JSON,
+    which json.loads of other languages reads)."""
+    from tether_env.simulate import json_safe
+
+    return json.dumps(json_safe(obj), allow_nan=False, **kwargs)
 
 
 def export(out: Path, path: Path, seeds: list[int]) -> Path:
@@ -378,8 +410,25 @@ def export(out: Path, path: Path, seeds: list[int]) -> Path:
             "rows": [{**{k: r.get(k) for k in keep}, "best": {k: r["best"][k] for k in best_keys}} for r in rows]}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=0, separators=(",", ":")) + "\n")
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(strict_json(data, indent=0, separators=(",", ":")) + "\n")
+    tmp.replace(path)  # atomic: a run stopped while writing leaves the earlier file
     return path
+
+
+def _num(v) -> float:
+    """A number of a per-seed file: null (a non-finite number, strict_json) as NaN."""
+    return math.nan if v is None else float(v)
+
+
+def _nanmax(values) -> float | None:
+    finite = [float(v) for v in values if v is not None and math.isfinite(v)]
+    return max(finite) if finite else None
+
+
+def _nanmin(values) -> float | None:
+    finite = [float(v) for v in values if v is not None and math.isfinite(v)]
+    return min(finite) if finite else None
 
 
 def revalidate(path: Path, note: str, batch: int = 50) -> dict:
@@ -453,16 +502,17 @@ def revalidate(path: Path, note: str, batch: int = 50) -> dict:
             for j, o in zip(part, fine_flyer.fly(X[part] / vmax, [seeds[j] for j in part]), strict=True):
                 fine[j] = {"step_fraction": fine_frac, "feasible": o["feasible"], "max_tension_N": o["max_tension_N"],
                            "tension_ratio": res[j]["max_tension_N"] / o["max_tension_N"]}
-    ratio = np.array([o["max_tension_N"] / r["best"]["max_tension_N"] for r, o in zip(rows, res, strict=True)])
-    d_temp = max(abs(o["max_temperature_K"] - r["best"]["max_temperature_K"]) for r, o in zip(rows, res, strict=True))
-    d_e = max(abs(o["eccentricity"] - r["best"]["eccentricity"]) for r, o in zip(rows, res, strict=True))
+    pairs = list(zip(rows, res, strict=True))  # a recorded null (JSON's non-finite number) reads as NaN
+    ratio = np.array([_num(o["max_tension_N"]) / _num(r["best"]["max_tension_N"]) for r, o in pairs])
+    d_temp = _nanmax([abs(_num(o["max_temperature_K"]) - _num(r["best"]["max_temperature_K"])) for r, o in pairs])
+    d_e = _nanmax([abs(_num(o["eccentricity"]) - _num(r["best"]["eccentricity"])) for r, o in pairs])
     infeasible = [o for r, o in zip(rows, res, strict=True) if not r["feasible"]]
     record = {"date": datetime.date.today().isoformat(), "note": note,
               "previous_fingerprint": summary.get("fingerprint"),
               "changed_keys": changed if changed is not None else "unknown: the file kept no benchmark snapshot",
               "seeds": len(rows), "draws_checked": len(rows), "verdicts_changed": 0,
-              "peak_tension_ratio_range": [float(ratio.min()), float(ratio.max())],
-              "max_temperature_change_K": float(d_temp), "max_eccentricity_change": float(d_e),
+              "peak_tension_ratio_range": [_nanmin(ratio), _nanmax(ratio)],
+              "max_temperature_change_K": d_temp, "max_eccentricity_change": d_e,
               "infeasible_smallest_violation": (float(min(o["violation"] for o in infeasible)) if infeasible else None)}
     for r, o in zip(rows, res, strict=True):
         for k in r["best"]:
@@ -471,16 +521,13 @@ def revalidate(path: Path, note: str, batch: int = 50) -> dict:
     if fine:
         for j, f in fine.items():
             rows[j]["fine_step"] = f
-        ratios = np.array([f["tension_ratio"] for f in fine.values()])
-        summary["fine_step_check"] = {"n": len(fine), "still_feasible": int(sum(f["feasible"] for f in fine.values())),
-                                      "tension_ratio_median": float(np.median(ratios)),
-                                      "tension_ratio_min": float(np.min(ratios))}
+        summary["fine_step_check"] = fine_step_check(list(fine.values()))
         record["fine_step_check"] = summary["fine_step_check"]
     summary["fingerprint"] = benchmark_fingerprint(scenario, dispersions, model)
     summary["benchmark"] = snap
     summary.setdefault("revalidations", []).append(record)
     tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=0, separators=(",", ":")) + "\n")
+    tmp.write_text(strict_json(data, indent=0, separators=(",", ":")) + "\n")
     tmp.replace(path)  # atomic: a crash leaves the old file
     return record
 
@@ -515,20 +562,76 @@ def _plot(out: Path, rows: list[dict]) -> None:
     plt.close(fig)
 
 
+#: the fine step's fraction of the stability limit that --verify-step-fraction may take at least (0: skip the
+#: re-flight): 1/64, half the default's step, 1/8 of the v1 benchmark's own (0.125); a finer one costs
+#: ever more integration steps per seed for a check that converged long before (1e-9: seeds still
+#: re-flying after 300 s)
+MIN_VERIFY_STEP_FRACTION = 1.0 / 64
+#: the evaluation seed indices a run may name: 0 <= k < MAX_SEED_INDEX (seed EVAL_SEED_BASE + k stays a
+#: 32-bit signed integer)
+MAX_SEED_INDEX = 10**9
+#: memory a seed takes while the summary is written (its row read back, the CSV and export lines), bytes
+SEED_BYTES = 16384
+
+
+def _seed_index(text: str, top: int = MAX_SEED_INDEX - 1) -> int:
+    """An evaluation seed index in [0, ``top``] (argparse's error otherwise)."""
+    try:
+        k = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 0 <= k <= top:
+        raise argparse.ArgumentTypeError(f"{k} is not an evaluation seed index in [0, {MAX_SEED_INDEX})")
+    return k
+
+
+def _seed_range(text: str) -> range:
+    """argparse type of --seed-range A:B: the evaluation seed indices A <= k < B."""
+    a, sep, b = str(text).partition(":")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected A:B (the seed indices A <= k < B)")
+    lo, hi = _seed_index(a.strip()), _seed_index(b.strip(), top=MAX_SEED_INDEX)
+    if hi <= lo:
+        raise argparse.ArgumentTypeError(f"{text!r}: B must be above A (the seed indices A <= k < B)")
+    return range(lo, hi)
+
+
+def _seed_list(text: str) -> list[int]:
+    """argparse type of --seed-list 3,7,9: those evaluation seed indices, each once."""
+    parts = [t.strip() for t in str(text).split(",")]
+    if not all(parts):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected indices separated by commas, e.g. 3,7,9")
+    ks = [_seed_index(t) for t in parts]
+    dup = sorted({k for k in ks if ks.count(k) > 1})
+    if dup:
+        raise argparse.ArgumentTypeError(f"{text!r}: {', '.join(map(str, dup))} given more than once")
+    return ks
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command's argument parser (the CLI reference is generated from it)."""
+    from agents.evaluation.evaluate import usable_cores
     from tether_env.dispersions import names as dispersion_names
     ap = argparse.ArgumentParser(prog="python -m agents.ceiling", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default="control_benchmark_v1")
     ap.add_argument("--dispersions", default="nominal", choices=tuple(dispersion_names()))
     ap.add_argument("--model", default="lumped", choices=model_choices())
-    ap.add_argument("--seeds", type=int, default=200, help="the first N evaluation seeds")
+    which = ap.add_mutually_exclusive_group()
+    which.add_argument("--seeds", type=int, default=None,
+                       help="the first N evaluation seeds (default 200; the seeds agents.evaluate --episodes N flies)")
+    which.add_argument("--seed-range", type=_seed_range, default=None, metavar="A:B",
+                       help="the evaluation seeds of indices A <= k < B (seed EVAL_SEED_BASE + k: episode k of "
+                            "agents.evaluate), e.g. 100:200")
+    which.add_argument("--seed-list", type=_seed_list, default=None, metavar="K,K,...",
+                       help="these evaluation seed indices, e.g. 3,7,9")
     ap.add_argument("--budget", type=int, default=240, help="episodes per seed at most (>= 24)")
-    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--workers", type=int, default=usable_cores(),
+                    help="processes (default: the cores this process may use; more are capped at that)")
     ap.add_argument("--executor", default="process", choices=("process", "serial", "dask"))
     ap.add_argument("--address", default=None, help="dask scheduler address (default: a local cluster)")
     ap.add_argument("--verify-step-fraction", type=float, default=0.03125,
-                    help="re-fly feasible schedules at this step fraction (0: skip)")
+                    help=f"re-fly feasible schedules at this fraction of the stability limit's step, in "
+                         f"[{MIN_VERIFY_STEP_FRACTION:g}, 1] (0: skip)")
     ap.add_argument("--out", default=None, help="the run's folder (required unless --revalidate)")
     ap.add_argument("--export", default=None,
                     help="also write the per-seed results as one file (e.g. configs/ceiling/<scenario>-<tier>-<model>.json,"
@@ -540,7 +643,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="instead of a search: re-fly FILE's (an --export file's) recorded schedules under the "
                          "benchmark as it is now and, if no seed's verdict changes, re-stamp FILE with the current "
                          "fingerprint and the re-flown numbers (exit 1 and FILE unchanged otherwise)")
-    ap.add_argument("--note", default="", help="with --revalidate: what changed in the benchmark (recorded)")
+    ap.add_argument("--note", default=None, help="with --revalidate: what changed in the benchmark (recorded)")
     ap.add_argument("--hold-until-s", type=float, default=0.0,
                     help="the held ceiling: every schedule holds the reel until this knot time (s; 0: the ceiling "
                          "itself); e.g. 150, when the pass first shows the density (studies/held_ceiling)")
@@ -548,15 +651,50 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv=None) -> int:
+def _fmt(v, spec: str) -> str:
+    return "-" if v is None else format(v, spec)
 
+
+def _check_writable_file(path: str, flag: str) -> None:
+    """ValueError naming ``flag`` unless a file can be written at ``path`` (its folder made)."""
+    import tempfile
+
+    if not str(path).strip():
+        raise ValueError(f"{flag}: an empty path; name a file")
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{flag} {path}: is a folder; name a file")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=p.parent, prefix=".write-check-"):
+            pass
+    except OSError as exc:
+        raise ValueError(f"{flag} {path}: cannot write there ({exc.strerror or exc})") from None
+
+
+def selected_seeds(args) -> list[int]:
+    """The evaluation seeds of ``--seeds`` / ``--seed-range`` / ``--seed-list`` (checked already)."""
+    from tether_env.envs.aerocapture import EVAL_SEED_BASE
+
+    if args.seed_range is not None:
+        return [EVAL_SEED_BASE + k for k in args.seed_range]
+    if args.seed_list is not None:
+        return [EVAL_SEED_BASE + k for k in args.seed_list]
     from agents.evaluation.evaluate import eval_seeds
+
+    return eval_seeds(200 if args.seeds is None else args.seeds)
+
+
+def main(argv=None) -> int:
+    from agents.evaluation.evaluate import memory_problem, usable_cores
 
     ap = build_parser()
     args = ap.parse_args(argv)
+    if args.note is not None and args.revalidate is None:
+        ap.error("--note: only with --revalidate (it is recorded in the revalidated file)")
     if args.revalidate is not None:
         try:
-            rec = revalidate(Path(args.revalidate), args.note)
+            rec = revalidate(Path(args.revalidate), args.note or "")
         except (OSError, KeyError, TypeError, json.JSONDecodeError) as exc:
             ap.error(f"--revalidate {args.revalidate}: not a per-seed result file of agents.evaluation.ceiling ({exc})")
         except ValueError as exc:
@@ -564,36 +702,66 @@ def main(argv=None) -> int:
             return 1
         lo, hi = rec["peak_tension_ratio_range"]
         print(f"revalidated {args.revalidate}: {rec['seeds']} seeds, no verdict changed; peak tension ratio "
-              f"[{lo:.6f}, {hi:.6f}], temperature within {rec['max_temperature_change_K']:.3g} K, eccentricity "
-              f"within {rec['max_eccentricity_change']:.2g}; fingerprint {rec['previous_fingerprint'][:12]} -> "
+              f"[{_fmt(lo, '.6f')}, {_fmt(hi, '.6f')}], temperature within {_fmt(rec['max_temperature_change_K'], '.3g')}"
+              f" K, eccentricity within {_fmt(rec['max_eccentricity_change'], '.2g')}; fingerprint "
+              f"{rec['previous_fingerprint'][:12]} -> "
               f"{json.loads(Path(args.revalidate).read_text())['summary']['fingerprint'][:12]}")
         return 0
     if args.out is None:
         ap.error("--out is required (unless --revalidate)")
+    if not args.out.strip():
+        ap.error("--out: an empty path; name a folder")
     try:  # an unknown scenario or a bad key: exit 2 with the message, before any episode
         from tether_env.envs.core import build_config
 
         build_config(scenario=args.scenario, model=args.model)
     except ValueError as exc:
-        ap.error(str(exc))
-    if args.seeds < 1:
-        ap.error(f"--seeds {args.seeds}: must be >= 1")
+        ap.error(f"--scenario: {exc}")
+    if args.seeds is not None:
+        if args.seeds < 1:
+            ap.error(f"--seeds {args.seeds}: must be >= 1")
+        if args.seeds > MAX_SEED_INDEX:
+            ap.error(f"--seeds {args.seeds}: at most {MAX_SEED_INDEX} (the evaluation seed indices 0 <= k < "
+                     f"{MAX_SEED_INDEX})")
+    n_seeds = len(args.seed_range if args.seed_range is not None else args.seed_list if args.seed_list is not None
+                  else range(200 if args.seeds is None else args.seeds))
+    flag = "--seed-range" if args.seed_range is not None else "--seed-list" if args.seed_list is not None else "--seeds"
+    problem = memory_problem(n_seeds, SEED_BYTES, "seeds")
+    if problem:
+        ap.error(f"{flag}: {problem}")
     if args.budget < 24:
         ap.error(f"--budget {args.budget}: must be >= 24 (the structured starts)")
     if args.workers < 1:
         ap.error(f"--workers {args.workers}: must be >= 1")
-    if not (0.0 <= args.verify_step_fraction < 1.0):
-        ap.error(f"--verify-step-fraction {args.verify_step_fraction}: must be in [0, 1)")
+    cores = usable_cores()
+    if args.executor == "process" and args.workers > cores:
+        print(f"{ap.prog}: note: --workers {args.workers}: capped at {cores}, the cores this process may use "
+              "(more processes would only share them)", file=sys.stderr)
+        args.workers = cores
+    v = args.verify_step_fraction
+    if not (v == 0.0 or (math.isfinite(v) and MIN_VERIFY_STEP_FRACTION <= v <= 1.0)):
+        ap.error(f"--verify-step-fraction {v:g}: must be 0 (skip the re-flight) or in [{MIN_VERIFY_STEP_FRACTION:g}, 1] "
+                 f"(a fraction of the stability limit's step)")
     try:
         held_knots(args.hold_until_s)
     except ValueError as exc:
         ap.error(f"--hold-until-s {args.hold_until_s:g}: {str(exc).split(': ', 1)[1]}")
+    if args.executor == "dask":
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            ap.error("--executor dask: Dask is not installed; pip install 'dask[distributed]'")
     if args.warm_start is not None:
         try:
             rows = json.loads(Path(args.warm_start).read_text())["rows"]
             assert isinstance(rows, list)
         except (OSError, ValueError, KeyError, TypeError, AssertionError) as exc:
             ap.error(f"--warm-start {args.warm_start}: not a per-seed result file of agents.evaluation.ceiling ({exc})")
+    if args.export is not None:
+        try:
+            _check_writable_file(args.export, "--export")
+        except ValueError as exc:
+            ap.error(str(exc))
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -601,17 +769,25 @@ def main(argv=None) -> int:
         (out / ".write-test").unlink()
     except OSError as exc:
         ap.error(f"--out {out}: not writable ({exc})")
-    s = run_ceiling(args.scenario, args.dispersions, eval_seeds(args.seeds), out, model=args.model, budget=args.budget,
-                    workers=args.workers, executor=args.executor, address=args.address,
-                    verify_step_fraction=args.verify_step_fraction or None, progress=not args.no_progress,
-                    warm_start=args.warm_start, hold_until_s=args.hold_until_s)
+    seeds = selected_seeds(args)
+    try:
+        s = run_ceiling(args.scenario, args.dispersions, seeds, out, model=args.model, budget=args.budget,
+                        workers=args.workers, executor=args.executor, address=args.address,
+                        verify_step_fraction=args.verify_step_fraction or None, progress=not args.no_progress,
+                        warm_start=args.warm_start, hold_until_s=args.hold_until_s)
+    except CeilingInterrupted as exc:
+        print(f"{ap.prog}: {exc}", file=sys.stderr)
+        return 128 + exc.signum
+    except ValueError as exc:
+        print(f"{ap.prog}: error: {exc}", file=sys.stderr)
+        return 2
     lo, hi = s["ceiling_ci95"]
     print(f"{args.scenario}, {args.dispersions}, {s['seeds']} seeds: ceiling {s['ceiling']:.3f} [{lo:.3f}, {hi:.3f}] "
           f"({s['feasible']} feasible); infeasible: " + ", ".join(f"{k} {v}" for k, v in s["reasons"].items() if v)
           + f"; {s['episodes']} episodes; fine-step check: {s['fine_step_check']}")
     print(f"wrote {out}/summary.json, ceiling.csv, ceiling.png, seeds/")
     if args.export:
-        print(f"wrote {export(out, args.export, eval_seeds(args.seeds))}")
+        print(f"wrote {export(out, args.export, seeds)}")
     return 0
 
 

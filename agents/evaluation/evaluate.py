@@ -73,11 +73,12 @@ ceiling rows are unchanged by it (their schedules are open loop, flown with the 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
+import signal
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 # numba's OpenMP threading layer (GNU libgomp here) beside other busy processes: with libgomp's
@@ -98,6 +99,20 @@ from tether_env.envs.aerocapture import EVAL_SEED_BASE, EVAL_SEEDS  # noqa: E402
 N_TRAJECTORIES = 3  # example trajectories recorded per policy (the first seeds)
 MAX_LANES = 256  # lanes of one vector environment; more seeds fly as several batches in turn
 MAX_SHARED_LANES = 1024  # lanes (policies x seeds) of one shared vector environment (fly_shared)
+#: chunks of seeds per worker (fly_chunk), and the fewest seeds a chunk holds: a finished chunk is what
+#: an interrupted run keeps (and what the progress bar counts), while each chunk costs a vector
+#: environment's set-up (~0.5 CPU-s; 24 seeds of the main job's policies: 25.9 CPU-s as one chunk,
+#: 27.4 as four, 2026-12-24)
+CHUNKS_PER_WORKER = 4
+MIN_CHUNK_SEEDS = 5
+#: memory an episode row takes while an evaluation runs (the row, its copy from the worker, its
+#: JSON text), bytes: what --episodes is checked against before the first episode
+ROW_BYTES = 4096
+#: control steps an episode may take at most (--ctrl-dt >= run.max_time_s / this): a finer step would
+#: fly each episode for hours
+MAX_CONTROL_STEPS = 100_000
+#: the files ``--out`` writes (``--overwrite`` replaces these, and only these)
+OUT_FILES = ("results.json", "table.md", "distributions.png", "trajectories.png")
 
 
 def ceiling_file(scenario: str, dispersions: str, model: str) -> Path:
@@ -159,12 +174,17 @@ def ceiling_summary(ceiling: dict[int, dict], seeds: list[int]) -> dict:
 
 def ceiling_share(rows: list[dict], ceiling: dict[int, dict]) -> dict:
     """Share of the ceiling's feasible seeds that a policy flies within limits, and the seeds it flies
-    within limits that the ceiling's search called infeasible."""
-    feas = [r for r in rows if ceiling[r["seed"]]["feasible"]]
+    within limits that the ceiling's search called infeasible; over the seeds of ``rows`` that the
+    ceiling covers (when that is not all of them: ``seeds_covered`` of ``seeds``)."""
+    covered = [r for r in rows if r["seed"] in ceiling]
+    feas = [r for r in covered if ceiling[r["seed"]]["feasible"]]
     got = sum(r["within_limits"] for r in feas)
-    beyond = sum(r["within_limits"] and not ceiling[r["seed"]]["feasible"] for r in rows)
-    return {"share": got / len(feas) if feas else 0.0, "achieved": got, "ceiling_feasible": len(feas),
-            "beyond_ceiling": beyond}
+    beyond = sum(r["within_limits"] and not ceiling[r["seed"]]["feasible"] for r in covered)
+    out = {"share": got / len(feas) if feas else 0.0, "achieved": got, "ceiling_feasible": len(feas),
+           "beyond_ceiling": beyond}
+    if len(covered) < len(rows):
+        out.update(seeds_covered=len(covered), seeds=len(rows))
+    return out
 
 
 def eval_seeds(n: int) -> list[int]:
@@ -335,16 +355,174 @@ def fly_shared(names: list[str], seeds: list[int], scenario, dispersions: str, m
     return {p: rows[p] for p in names}
 
 
-def _init_worker() -> None:
-    """A pool worker runs one thread of numba and of BLAS: the workers are the parallelism (one per
-    core). With OpenBLAS's own threads the PPO agents' small matrix products spin-waited on the
-    other worker's core: the v1 main job took 144 s and 268 CPU-s against 87 s and 162 CPU-s
-    (2 cores)."""
-    import numba
-    from threadpoolctl import threadpool_limits
+def _init_worker(parent_pid: int | None = None, single_thread: bool = True) -> None:
+    """A pool worker: it ends with its parent (:func:`exit_with_parent`), leaves Ctrl-C to the
+    parent (which stops the pool) and runs one thread of numba and of BLAS (``single_thread``): the
+    workers are the parallelism (one per core). With OpenBLAS's own threads the PPO agents' small
+    matrix products spin-waited on the other worker's core: the v1 main job took 144 s and 268 CPU-s
+    against 87 s and 162 CPU-s (2026-12-23, 2 cores)."""
+    exit_with_parent(parent_pid)
+    if single_thread:
+        import numba
+        from threadpoolctl import threadpool_limits
 
-    numba.set_num_threads(1)
-    threadpool_limits(limits=1)
+        numba.set_num_threads(1)
+        threadpool_limits(limits=1)
+
+
+def exit_with_parent(parent_pid: int | None) -> None:
+    """Make this (pool worker) process end when ``parent_pid``, its parent, does, however that ends
+    (SIGKILL included): on Linux the kernel sends it SIGTERM (``prctl(PR_SET_PDEATHSIG)``), elsewhere
+    a daemon thread polls the parent's id. SIGTERM ends it at once (the default action, whatever
+    was inherited); SIGINT is ignored: a Ctrl-C reaches the whole process group, and it is the
+    parent's to handle, by stopping the pool. A parent already gone: exit now."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if parent_pid is None:
+        return
+    watched = False
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            watched = libc.prctl(1, int(signal.SIGTERM), 0, 0, 0) == 0  # 1: PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            watched = False
+    if os.getppid() != parent_pid:  # the parent ended before the line above
+        os._exit(1)
+    if not watched:
+        import threading
+
+        def watch() -> None:
+            while os.getppid() == parent_pid:
+                time.sleep(0.5)
+            os._exit(1)
+
+        threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+class Stop(BaseException):
+    """Raised in the main thread by :func:`stop_on_sigterm`'s handler (a BaseException, as
+    KeyboardInterrupt is, so that no ``except Exception`` on the way swallows it)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = int(signum)
+
+
+class EvaluationInterrupted(Exception):
+    """An evaluation stopped by SIGINT or SIGTERM: ``result``, the result over the seeds every
+    policy finished (``result["partial"]`` says how many; ``--resume`` flies the rest)."""
+
+    def __init__(self, signum: int, result: dict):
+        self.signum, self.result = int(signum), result
+        part = result["partial"]
+        super().__init__(f"interrupted by {signal.Signals(self.signum).name}: {part['episodes_finished']} of "
+                         f"{part['episodes']} episodes of each policy finished")
+
+
+@contextlib.contextmanager
+def stop_on_sigterm():
+    """Within: SIGTERM raises :class:`Stop` in the main thread (elsewhere nothing changes), so that
+    a ``finally`` stops the pool's workers and the finished work is kept."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def on_term(signum, frame):
+        raise Stop(signum)
+
+    prev = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, prev)
+
+
+@contextlib.contextmanager
+def signals_held():
+    """Within: SIGINT and SIGTERM are ignored (in the main thread), e.g. while the workers are being
+    stopped or the finished rows written, so that a second signal cannot cut that short."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    prev = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in prev.items():
+            signal.signal(s, h)
+
+
+def _call_indexed(task: tuple) -> tuple[int, object]:
+    fn, i, job = task
+    return i, fn(job)
+
+
+def run_pool(fn, tasks: list, workers: int, on_result, single_thread: bool = True) -> None:
+    """``fn`` over ``tasks`` in a pool of ``workers`` spawned processes (at most one per task);
+    ``on_result(i, result)`` in the main process as each task finishes (completion order). The
+    workers end with this process (:func:`exit_with_parent`); on any exit from here (an error, a
+    KeyboardInterrupt, :class:`Stop`) they are terminated and joined before it propagates."""
+    import multiprocessing as mp
+
+    pool = mp.get_context("spawn").Pool(processes=max(1, min(workers, len(tasks))), initializer=_init_worker,
+                                        initargs=(os.getpid(), single_thread))
+    try:
+        for i, res in pool.imap_unordered(_call_indexed, [(fn, i, t) for i, t in enumerate(tasks)]):
+            on_result(i, res)
+    finally:
+        with signals_held():
+            pool.terminate()
+            pool.join()
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the platform tells, else all)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available now (``MemAvailable``), else the physical memory; None if unknown."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if n < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}" if n < 1e21 else f"{n:.2e} {unit}"
+        n /= 1000
+    return f"{n:.3g} PB"
+
+
+def memory_problem(count: int, bytes_each: int, what: str) -> str | None:
+    """Why ``count`` items (``what``: their name, e.g. "episodes of 3 policies") of ``bytes_each``
+    bytes each cannot be held in memory here (more than half of what is available), with the
+    estimate and the largest count that fits; None when they fit or the memory is unknown."""
+    avail = available_memory()
+    need = int(count) * int(bytes_each)
+    if avail is None or need <= avail // 2:
+        return None
+    return (f"{count} {what} would take about {_size(need)} of memory ({bytes_each} bytes each), more than half "
+            f"of the {_size(avail)} available here; at most {avail // 2 // int(bytes_each)} fit")
 
 
 def summarize(rows: list[dict], target_km: float | None) -> dict:
@@ -408,7 +586,8 @@ def table(summaries: dict[str, dict], target_km: float | None) -> str:
             cs = s.get(key)
             if on:
                 out.append("1.000" if key == own else "-" if cs is None else f"{cs['share']:.3f}" + (
-                    f" (+{cs['beyond_ceiling']} beyond)" if cs["beyond_ceiling"] else ""))
+                    f" (+{cs['beyond_ceiling']} beyond)" if cs["beyond_ceiling"] else "") + (
+                    f" (over {cs['seeds_covered']} of {cs['seeds']} seeds)" if "seeds_covered" in cs else ""))
         return out
 
     for name, s in summaries.items():
@@ -429,98 +608,19 @@ def table(summaries: dict[str, dict], target_km: float | None) -> str:
     return "\n".join(lines)
 
 
-def evaluate(policies: list[str], scenario: str = "control_benchmark_v1", dispersions: str = "nominal",
-             episodes: int = 100, model: str = "lumped", ctrl_dt: float | None = None, workers: int | None = None,
-             record: bool = False, ceiling: str | Path | None = "auto", per_episode: bool = False,
-             held_ceiling: str | Path | None = "auto", sensor_noise=None, sensor_noise_level: float = 1.0) -> dict:
-    """Run every policy on the same seeds; returns {"summaries", "rows", "seeds", ...}. ``ceiling``:
-    a per-seed ceiling file, "auto" (the committed file of this tier, if there is one) or None.
-    ``held_ceiling``: the same for the held ceiling (:func:`held_ceiling_file`; the best with the draw
-    known when the reel holds until the pass shows the density): a second ceiling row and, per
-    policy, ``held_ceiling_share`` (the table's *share of held ceiling*).
-    ``per_episode``: fly every policy one episode at a time in the process pool, the batchable ones
-    too (module docstring; the rows are the same either way, but for ``wall_s``).
-    ``sensor_noise``, ``sensor_noise_level``: the environment's (:mod:`tether_env.envs.sensors`;
-    None: exact measurements), recorded in the result's ``sensor_noise``."""
-    from tether_env.envs.core import build_config
-    from tether_env.envs.sensors import resolve as resolve_sensors
-
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"episodes: {episodes!r} must be an integer >= 1")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ValueError(f"workers: {workers!r} must be an integer >= 1 (or None: all cores)")
-    if not isinstance(per_episode, (bool, np.bool_)):
-        raise ValueError(f"per_episode: {per_episode!r} is not true or false")
-    dup = sorted({p for p in policies if policies.count(p) > 1})
-    if dup:
-        raise ValueError(f"policies: {', '.join(dup)} named more than once")
-    sensor_model = resolve_sensors(sensor_noise, sensor_noise_level)  # ValueError before any episode
-    sensors = None if sensor_model is None else (sensor_noise, float(sensor_noise_level))
-    seeds = eval_seeds(episodes)
-    workers = workers or os.cpu_count() or 1
-    n_rec = N_TRAJECTORIES if record else 0
-    t0 = time.perf_counter()
-    if not per_episode:
-        # every policy on each chunk of seeds, the batchable ones sharing lanes while they agree
-        # (fly_chunk): one chunk per worker, more if it would exceed MAX_SHARED_LANES lanes;
-        # interleaved seeds, so that the chunks cost about the same
-        per_chunk = max(1, MAX_SHARED_LANES // len(policies))  # seeds a chunk may hold
-        n_chunks = min(len(seeds), max(workers, math.ceil(len(seeds) / per_chunk)))
-        tasks = [(list(policies), seeds[i::n_chunks], scenario, dispersions, model, ctrl_dt,
-                  sum(1 for s in seeds[i::n_chunks] if s in seeds[:n_rec]), sensors) for i in range(n_chunks)]
-        run = _chunk_worker
-    else:  # every policy one episode at a time, the trajectories as separate episodes
-        n_chunks = max(1, min(len(seeds), 4 * workers))
-        chunks = [seeds[i::n_chunks] for i in range(n_chunks)]
-        tasks = [(p, c, scenario, dispersions, model, ctrl_dt, False, sensors) for p in policies for c in chunks]
-        tasks += [(p, seeds[:n_rec], scenario, dispersions, model, ctrl_dt, True, sensors) for p in policies if n_rec]
-        run = _worker
-    if workers == 1 or len(tasks) == 1:  # in this process, with policies built afresh for this call
-        from agents.evaluation.registry import make_policy
-
-        built = {p: make_policy(p) for p in policies}
-        if per_episode:
-            results = [_worker(t, built[t[0]]) for t in tasks]
-        else:
-            results = [fly_chunk(*t[:-1], policies=built, sensors=t[-1]) for t in tasks]
-    else:
-        import multiprocessing as mp
-
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                 initializer=_init_worker) as ex:
-            results = list(ex.map(run, tasks))
-    wall = time.perf_counter() - t0
-    rows: dict[str, list] = {p: [] for p in policies}
-    trajectories: dict[str, list] = {p: [] for p in policies}
-    if per_episode:  # a task: one policy's episodes, recorded or not
-        for task, res in zip(tasks, results, strict=True):
-            (trajectories if task[6] else rows)[task[0]].extend(res)
-    else:  # a task: every policy's rows on a chunk, the recorded seeds' with their trajectories
-        for res in results:
-            for p, rs in res.items():
-                for r in rs:
-                    if "trajectory" in r:
-                        trajectories[p].append(dict(r))
-                        del r["trajectory"]
-                    rows[p].append(r)
-    for p in policies:
-        trajectories[p].sort(key=lambda r: r["seed"])
-    for p in policies:
-        rows[p].sort(key=lambda r: r["seed"])
-    target = build_config(scenario=scenario, model=model).target_apoapsis_m
-    target_km = None if target is None else target * 1e-3
-    summaries = {p: summarize(rows[p], target_km) for p in policies}
-    for p in policies[1:]:  # each against the first policy named (the baseline), same seeds
-        summaries[p]["paired"] = {"vs": policies[0], **paired(rows[policies[0]], rows[p])}
+def _ceilings(ceiling, held_ceiling, scenario: str, dispersions: str, model: str, seeds: list[int]) -> list:
+    """The ceiling files to read, checked before any episode: ``[(kind, path, table, hold_s)]``
+    (kind "ceiling" or "held"; "auto": the committed file of the tier if there is one). ValueError
+    for a file of another benchmark version, a held file as the ceiling or a free one as the held
+    ceiling, and a file that covers none of ``seeds`` (one that covers some: its shares are over
+    those, :func:`ceiling_share`)."""
     if ceiling == "auto":
         ceiling = ceiling_file(scenario, dispersions, model)
         ceiling = ceiling if ceiling.exists() else None
     if held_ceiling == "auto":
         held_ceiling = held_ceiling_file(scenario, dispersions, model)
         held_ceiling = held_ceiling if held_ceiling.exists() else None
-    ceiling_rows: dict[str, dict] = {}
-    ceiling_path = held_path = None
-    free_table = None
+    out = []
     for kind, path in (("ceiling", ceiling), ("held", held_ceiling)):
         if path is None:
             continue
@@ -533,31 +633,295 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark_v1", disper
             raise ValueError(f"held ceiling {path}: holds the reel for 0 s (the ceiling itself); a held ceiling "
                              "is an agents.ceiling --hold-until-s run")
         table_ = load_ceiling(path)
-        missing = [s for s in seeds if s not in table_]
-        if missing:
-            raise ValueError(f"{'held ceiling' if hold else 'ceiling'} {path}: no result for {len(missing)} of the "
-                             f"{len(seeds)} seeds (first {missing[0]}); run agents.ceiling on them")
-        key = "ceiling_share" if kind == "ceiling" else "held_ceiling_share"
-        for p in policies:
-            summaries[p][key] = ceiling_share(rows[p], table_)
-        row = ceiling_summary(table_, seeds)
+        if not any(s in table_ for s in seeds):
+            raise ValueError(f"{'held ceiling' if hold else 'ceiling'} {path}: no result for any of the "
+                             f"{len(seeds)} seeds (first {seeds[0]}); run agents.ceiling on them, or pass "
+                             f"{'--held-ceiling' if hold else '--ceiling'} none")
+        out.append((kind, path, table_, hold))
+    return out
+
+
+def _ceiling_rows(ceilings: list, rows: dict[str, list], seeds: list[int]) -> tuple[dict, dict, str | None,
+                                                                                      str | None]:
+    """The ceiling rows of the table and, per policy, its share columns, over ``seeds`` (those
+    every policy has a row for): ``(ceiling rows, {policy: {key: share}}, ceiling file, held file)``."""
+    ceiling_rows: dict[str, dict] = {}
+    shares: dict[str, dict] = {p: {} for p in rows}
+    ceiling_path = held_path = None
+    free_table = None
+    for kind, path, table_, hold in ceilings:
+        covered = [s for s in seeds if s in table_]
         if kind == "ceiling":
-            free_table, ceiling_path = table_, str(path)
-            ceiling_rows["ceiling"] = row
+            ceiling_path = str(path)
         else:
             held_path = str(path)
+        if not covered:  # an interrupted run's finished seeds, none of them covered
+            continue
+        key = "ceiling_share" if kind == "ceiling" else "held_ceiling_share"
+        for p in rows:
+            shares[p][key] = ceiling_share(rows[p], table_)
+        row = ceiling_summary(table_, covered)
+        if len(covered) < len(seeds):
+            row.update(seeds_covered=len(covered), seeds=len(seeds))
+        if kind == "ceiling":
+            free_table = table_
+            ceiling_rows["ceiling"] = row
+        else:
             row["hold_until_s"] = hold
             if free_table is not None:  # how much of the ceiling holding the reel keeps
                 row["ceiling_share"] = ceiling_share([{"seed": s, "within_limits": table_[s]["feasible"]}
-                                                      for s in seeds], free_table)
+                                                      for s in covered], free_table)
             ceiling_rows[f"ceiling, reel held to {hold:g} s"] = row
+    return ceiling_rows, shares, ceiling_path, held_path
+
+
+#: the row fields that are always numbers (a null in a results.json written by dumps_json was a NaN)
+_NUMBER_FIELDS = ("eccentricity", "peak_tension_over_strength", "total_cost_s", "return", "wall_s")
+
+
+def _nonfinite_cells(rows: dict[str, list]) -> list[list]:
+    """``[policy, seed, field, "nan" | "inf" | "-inf"]`` for each row value that is not finite:
+    results.json writes them as null (valid JSON), and a resumed run restores them from this list."""
+    out = []
+    for p, rs in rows.items():
+        for r in rs:
+            for k, v in r.items():
+                if isinstance(v, float) and not math.isfinite(v):
+                    out.append([p, r["seed"], k, repr(v)])
+    return out
+
+
+def load_results(path: str | Path) -> dict:
+    """An earlier ``results.json`` (of ``--out``), as :func:`evaluate` takes it to go on from
+    (``keep``): its rows with the non-finite values restored (``partial.nonfinite``) and its
+    trajectories' nulls back to NaN. ValueError if it is not a results file of this command."""
+    import json
+
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+        rows, trajectories = data["rows"], data.get("trajectories") or {}
+        if not isinstance(rows, dict) or not all(isinstance(v, list) for v in rows.values()):
+            raise TypeError("rows is not a mapping of policy to rows")
+        for rs in rows.values():
+            for r in rs:
+                int(r["seed"])
+        for key in ("scenario", "dispersions", "model", "episodes"):
+            data[key]  # noqa: B018 - present, or KeyError
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ValueError(f"{path}: not a results file of agents.evaluate ({exc!r})") from None
+    cells = {(p, int(seed), k): float(v) for p, seed, k, v in (data.get("partial") or {}).get("nonfinite", [])}
+    for p, rs in rows.items():
+        for r in rs:
+            for k in _NUMBER_FIELDS:
+                if r.get(k, 0.0) is None:
+                    r[k] = math.nan
+            for k in list(r):
+                if (p, int(r["seed"]), k) in cells:
+                    r[k] = cells[(p, int(r["seed"]), k)]
+    for rs in trajectories.values():
+        for r in rs:
+            for k, v in r.get("trajectory", {}).items():
+                r["trajectory"][k] = [math.nan if x is None else x for x in v]
+    data["trajectories"] = trajectories
+    return data
+
+
+class ResumeMismatch(ValueError):
+    """The earlier results given to go on from (``keep``, ``--resume``) are of another evaluation."""
+
+
+def _kept(keep: dict | None, settings: dict, policies: list[str], seeds: list[int], n_rec: int,
+          fingerprint: str) -> tuple[dict, dict]:
+    """The rows and trajectories an earlier run of the same evaluation finished (``keep``: what
+    :func:`load_results` read), by policy: only the seeds every policy finished. ValueError when
+    ``keep`` is another evaluation (its settings, policies or benchmark fingerprint differ)."""
+    rows: dict[str, dict[int, dict]] = {p: {} for p in policies}
+    traj: dict[str, dict[int, dict]] = {p: {} for p in policies}
+    if keep is None:
+        return rows, traj
+    have = {k: keep.get(k) for k in settings}
+    if have != settings or list(keep["rows"]) != list(policies):
+        diff = [f"{k} {have[k]!r}, not {settings[k]!r}" for k in settings if have[k] != settings[k]]
+        if list(keep["rows"]) != list(policies):
+            diff.append(f"policies {list(keep['rows'])}, not {list(policies)}")
+        raise ResumeMismatch(f"the earlier results hold another evaluation ({'; '.join(diff)}); rerun with its "
+                         "arguments, or choose another --out")
+    old = (keep.get("partial") or {}).get("fingerprint")
+    if old is not None and old != fingerprint:
+        raise ResumeMismatch(f"the earlier results were flown on another version of the benchmark (fingerprint "
+                         f"{old[:12]} against {fingerprint[:12]}); start again with --overwrite")
+    wanted = set(seeds)
+    done = None
+    for p in policies:
+        have_p = {int(r["seed"]) for r in keep["rows"][p]} & wanted
+        done = have_p if done is None else done & have_p
+    for p in policies:
+        rows[p] = {int(r["seed"]): r for r in keep["rows"][p] if int(r["seed"]) in done}
+        traj[p] = {int(r["seed"]): r for r in keep["trajectories"].get(p, []) if int(r["seed"]) in seeds[:n_rec]}
+    return rows, traj
+
+
+def evaluate(policies: list[str], scenario: str = "control_benchmark_v1", dispersions: str = "nominal",
+             episodes: int = 100, model: str = "lumped", ctrl_dt: float | None = None, workers: int | None = None,
+             record: bool = False, ceiling: str | Path | None = "auto", per_episode: bool = False,
+             held_ceiling: str | Path | None = "auto", sensor_noise=None, sensor_noise_level: float = 1.0,
+             progress: bool = False, keep: dict | None = None) -> dict:
+    """Run every policy on the same seeds; returns {"summaries", "rows", "seeds", ...}. ``ceiling``:
+    a per-seed ceiling file, "auto" (the committed file of this tier, if there is one) or None.
+    ``held_ceiling``: the same for the held ceiling (:func:`held_ceiling_file`; the best with the draw
+    known when the reel holds until the pass shows the density): a second ceiling row and, per
+    policy, ``held_ceiling_share`` (the table's *share of held ceiling*).
+    ``per_episode``: fly every policy one episode at a time in the process pool, the batchable ones
+    too (module docstring; the rows are the same either way, but for ``wall_s``).
+    ``sensor_noise``, ``sensor_noise_level``: the environment's (:mod:`tether_env.envs.sensors`;
+    None: exact measurements), recorded in the result's ``sensor_noise``.
+
+    Every argument (the ceiling files included) is checked before the first episode (ValueError).
+    ``progress``: a progress bar over the episodes on stderr. ``keep``: an earlier, interrupted run
+    of the same evaluation (:func:`load_results`): its finished seeds are kept and only the others
+    flown, to the rows an uninterrupted run gives. SIGINT or SIGTERM stops the workers and raises
+    :class:`EvaluationInterrupted` with the result over the finished seeds (``partial``)."""
+    from agents.common import benchmark_fingerprint
+    from tether_env.dispersions import N_GRAM_PROFILES
+    from tether_env.envs.core import build_config
+    from tether_env.envs.sensors import resolve as resolve_sensors
+
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes: {episodes!r} must be an integer >= 1")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers: {workers!r} must be an integer >= 1 (or None: all cores)")
+    if not isinstance(per_episode, (bool, np.bool_)):
+        raise ValueError(f"per_episode: {per_episode!r} is not true or false")
+    policies = [str(p).strip() for p in policies]
+    if not policies or not all(policies):
+        raise ValueError(f"policies: {policies!r}: expected one or more policy names")
+    dup = sorted({p for p in policies if policies.count(p) > 1})
+    if dup:
+        raise ValueError(f"policies: {', '.join(dup)} named more than once")
+    if dispersions == "gram" and episodes > N_GRAM_PROFILES:
+        raise ValueError(f"episodes: {episodes} with the gram set, which has {N_GRAM_PROFILES} Mars-GRAM profiles "
+                         f"(evaluation seed k flies profile k; past {N_GRAM_PROFILES} they would repeat): at most "
+                         f"{N_GRAM_PROFILES}")
+    problem = memory_problem(episodes, ROW_BYTES * len(policies), f"episodes of {len(policies)} policies")
+    if problem:
+        raise ValueError(f"episodes: {problem}")
+    # the environment's arguments (scenario, model, control step, dispersions, sensors): ValueError
+    # here, before any episode
+    cfg = build_config(scenario=scenario, model=model, ctrl_dt_s=ctrl_dt, dispersions=dispersions,
+                       sensor_noise=sensor_noise, sensor_noise_level=sensor_noise_level)
+    sensor_model = resolve_sensors(sensor_noise, sensor_noise_level)
+    sensors = None if sensor_model is None else (sensor_noise, float(sensor_noise_level))
+    seeds = eval_seeds(episodes)
+    ceilings = _ceilings(ceiling, held_ceiling, scenario, dispersions, model, seeds)
+    workers = workers or usable_cores()
+    n_rec = N_TRAJECTORIES if record else 0
+    target = cfg.target_apoapsis_m
+    target_km = None if target is None else target * 1e-3
+    fingerprint = benchmark_fingerprint(scenario, dispersions, model)
+    settings = {"scenario": scenario, "dispersions": dispersions, "model": model, "ctrl_dt_s": ctrl_dt,
+                "sensor_noise": None if sensor_model is None else sensor_model.to_dict(), "episodes": len(seeds)}
+    if keep is not None:  # JSON's view of the settings (a tuple as a list)
+        import json
+
+        settings = json.loads(json.dumps(settings))
+    rows, trajectories = _kept(keep, settings, policies, seeds, n_rec, fingerprint)
+    kept = len(rows[policies[0]])
+    todo = [s for s in seeds if s not in rows[policies[0]]]
+    rec = [s for s in seeds[:n_rec] if s in todo]
+    t0 = time.perf_counter()
+    if not per_episode:
+        # every policy on each chunk of seeds, the batchable ones sharing lanes while they agree
+        # (fly_chunk): CHUNKS_PER_WORKER chunks per worker (fewer for a short run: MIN_CHUNK_SEEDS
+        # seeds each at least), more if one would exceed MAX_SHARED_LANES lanes; interleaved seeds,
+        # so that the chunks cost about the same; the recorded seeds lead their chunks
+        per_chunk = max(1, MAX_SHARED_LANES // len(policies))  # seeds a chunk may hold
+        n_chunks = min(len(todo), max(workers, math.ceil(len(todo) / per_chunk),
+                                      min(CHUNKS_PER_WORKER * workers, len(todo) // MIN_CHUNK_SEEDS)))
+        tasks = [(list(policies), todo[i::n_chunks], scenario, dispersions, model, ctrl_dt,
+                  sum(1 for s in todo[i::n_chunks] if s in rec), sensors) for i in range(n_chunks)]
+        run = _chunk_worker
+    else:  # every policy one episode at a time, the trajectories as separate episodes
+        n_chunks = max(1, min(len(todo), 4 * workers))
+        chunks = [todo[i::n_chunks] for i in range(n_chunks)] if todo else []
+        tasks = [(p, c, scenario, dispersions, model, ctrl_dt, False, sensors) for p in policies for c in chunks]
+        tasks += [(p, [s for s in seeds[:n_rec] if s not in trajectories[p]], scenario, dispersions, model, ctrl_dt,
+                   True, sensors) for p in policies if len(trajectories[p]) < n_rec]
+        run = _worker
+    fresh: dict[str, dict[int, dict]] = {p: {} for p in policies}  # this run's rows, by seed
+
+    def collect(i: int, res) -> None:
+        task = tasks[i]
+        if per_episode:  # a task: one policy's episodes, recorded or not
+            for r in res:
+                (trajectories if task[6] else fresh)[task[0]][r["seed"]] = r
+            if not task[6]:
+                bar.update(len(res))
+            return
+        for p, rs in res.items():  # a task: every policy's rows on a chunk, the recorded seeds' with trajectories
+            for r in rs:
+                if "trajectory" in r:
+                    trajectories[p][r["seed"]] = dict(r)
+                    del r["trajectory"]
+                fresh[p][r["seed"]] = r
+        bar.update(len(task[1]) * len(policies))
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(seeds) * len(policies), initial=kept * len(policies), unit="episode", desc="evaluate",
+               disable=not progress, file=sys.stderr, mininterval=0, miniters=1, smoothing=0)
+    try:
+        with stop_on_sigterm():
+            if not tasks:
+                pass
+            elif workers == 1 or len(tasks) == 1:  # in this process, with policies built afresh for this call
+                from agents.evaluation.registry import make_policy
+
+                built = {p: make_policy(p) for p in policies}
+                for i, t in enumerate(tasks):
+                    collect(i, _worker(t, built[t[0]]) if per_episode else
+                            fly_chunk(*t[:-1], policies=built, sensors=t[-1]))
+            else:
+                run_pool(run, tasks, workers, collect)
+    except (KeyboardInterrupt, Stop) as exc:
+        with signals_held():
+            bar.close()
+            signum = exc.signum if isinstance(exc, Stop) else int(signal.SIGINT)
+            done = [s for s in seeds if all(s in rows[p] or s in fresh[p] for p in policies)]
+            res = _assemble(policies, seeds, done, rows, fresh, trajectories, ceilings, settings, workers,
+                            time.perf_counter() - t0, target_km)
+            res["partial"] = {"signal": signal.Signals(signum).name, "episodes_finished": len(done),
+                              "episodes": len(seeds), "fingerprint": fingerprint,
+                              "nonfinite": _nonfinite_cells(res["rows"])}
+        raise EvaluationInterrupted(signum, res) from None
+    bar.close()
+    res = _assemble(policies, seeds, seeds, rows, fresh, trajectories, ceilings, settings, workers,
+                    time.perf_counter() - t0, target_km)
+    if kept:
+        res["resumed"] = {"episodes_kept": kept}
+    return res
+
+
+def _assemble(policies, seeds, done, rows, fresh, trajectories, ceilings, settings, workers, wall,
+              target_km) -> dict:
+    """The result over the seeds ``done`` (every policy's rows kept or flown there): summaries,
+    the paired comparisons and the ceiling rows; the example trajectories of those seeds."""
+    done_set = set(done)
+    merged = {p: {**rows[p], **fresh[p]} for p in policies}
+    by_policy = {p: [merged[p][s] for s in done] for p in policies}
+    traj = {p: [trajectories[p][s] for s in sorted(trajectories[p]) if s in done_set] for p in policies}
+    summaries = {p: summarize(by_policy[p], target_km) for p in policies}
+    for p in policies[1:]:  # each against the first policy named (the baseline), same seeds
+        summaries[p]["paired"] = {"vs": policies[0], **paired(by_policy[policies[0]], by_policy[p])}
+    ceiling_rows, shares, ceiling_path, held_path = _ceiling_rows(ceilings, by_policy, list(done))
+    for p in policies:
+        summaries[p].update(shares[p])
     summaries = {**ceiling_rows, **summaries}
-    return {"scenario": scenario, "dispersions": dispersions, "model": model, "ctrl_dt_s": ctrl_dt,
-            "sensor_noise": None if sensor_model is None else sensor_model.to_dict(),
+    return {"scenario": settings["scenario"], "dispersions": settings["dispersions"], "model": settings["model"],
+            "ctrl_dt_s": settings["ctrl_dt_s"], "sensor_noise": settings["sensor_noise"],
             "seeds": [seeds[0], seeds[-1]], "episodes": len(seeds), "workers": workers, "wall_s": wall,
             "target_apoapsis_km": target_km, "ceiling_file": ceiling_path, "held_ceiling_file": held_path,
-            "summaries": summaries, "rows": rows,
-            "trajectories": trajectories}
+            "summaries": summaries, "rows": by_policy, "trajectories": traj}
 
 
 def plot(result: dict, out: Path) -> None:
@@ -608,8 +972,9 @@ def build_parser() -> argparse.ArgumentParser:
     from tether_env.cli import positive_int
     ap = argparse.ArgumentParser(prog="python -m agents.evaluate", description=__doc__.splitlines()[0])
     ap.add_argument("--policy", nargs="+", required=True,
-                    help="passive | schedule:<yaml> | open-loop-optimized | tension-setpoint | npc | ppo:<run dir> "
-                         "(each once)")
+                    help="passive | rate:<m/s> | tension:<N> | schedule:<yaml> | open-loop-optimized | "
+                         "tension-setpoint | npc | npc:<yaml> | scheduled:<yaml> | ppo:<run dir> | select:<run dir> "
+                         "(each once; agents.evaluation.registry)")
     ap.add_argument("--scenario", default="control_benchmark_v1",
                     help="benchmark scenario (a name in configs/scenarios or a YAML file; default the current benchmark, v1)")
     ap.add_argument("--dispersions", default="nominal", choices=tuple(dispersion_names()),
@@ -632,14 +997,55 @@ def build_parser() -> argparse.ArgumentParser:
                          "one-sigmas); the verdicts read the truth")
     ap.add_argument("--sensor-noise-level", type=float, default=None,
                     help="multiplier of the sensor sigmas, >= 0 (with --sensor-noise flight; default 1)")
-    ap.add_argument("--json", action="store_true", help="print JSON instead of the table")
-    ap.add_argument("--out", default=None, help="directory for results.json, table.md and plots")
+    ap.add_argument("--json", action="store_true", help="print JSON instead of the table (and no progress bar)")
+    ap.add_argument("--out", default=None,
+                    help="directory for results.json, table.md and plots (a new or empty one, unless --overwrite "
+                         "or --resume); an interrupted run writes the finished seeds' rows there (partial)")
+    ap.add_argument("--overwrite", action="store_true",
+                    help="with --out: replace this command's files in a folder that is not empty")
+    ap.add_argument("--resume", action="store_true",
+                    help="with --out: keep the seeds an interrupted run of the same command finished there and "
+                         "fly the others (the rows of an uninterrupted run)")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar (it is on stderr)")
     return ap
+
+
+def _write(res: dict, out: Path, header: str, tab: str | None, plots: bool = True) -> list[str]:
+    """Write results.json, table.md and (``plots``) the plots of ``res`` into ``out``; the names."""
+    from tether_env.simulate import dumps_json
+
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / "results.json.tmp"
+    tmp.write_text(dumps_json(res, indent=1) + "\n")
+    tmp.replace(out / "results.json")  # atomic: a run stopped while writing leaves the earlier file
+    names = ["results.json"]
+    if tab is not None:
+        (out / "table.md").write_text(header + "\n\n" + tab + "\n")
+        names.append("table.md")
+    if plots:
+        plot(res, out)
+        names += ["distributions.png", "trajectories.png"]
+    return names
+
+
+def _header(res: dict) -> str:
+    header = (f"{res['scenario']}, {res['dispersions']} dispersions, {res['model']} model, seeds "
+              f"{res['seeds'][0]}..{res['seeds'][1]} ({res['episodes']}), {res['workers']} workers, "
+              f"{res['wall_s']:.0f} s wall")
+    if res["sensor_noise"] is not None:
+        sn = res["sensor_noise"]
+        header += f", sensor noise {sn['name']} x {sn['level']:g}"
+    part = res.get("partial")
+    if part:
+        header += (f"; PARTIAL: stopped by {part['signal']} after {part['episodes_finished']} of {part['episodes']} "
+                   "episodes of each policy (--resume finishes it)")
+    return header
 
 
 def main(argv=None) -> int:
     from agents.evaluation.registry import check_policy_spec
     from tether_env.cli import prepare_out_dir
+    from tether_env.dispersions import N_GRAM_PROFILES
     from tether_env.simulate import dumps_json
 
     ap = build_parser()
@@ -647,22 +1053,31 @@ def main(argv=None) -> int:
     if args.sensor_noise_level is not None and args.sensor_noise == "none":
         ap.error("--sensor-noise-level: given without --sensor-noise flight")
     level = 1.0 if args.sensor_noise_level is None else args.sensor_noise_level
-    dup = sorted({p for p in args.policy if args.policy.count(p) > 1})
+    policies = [p.strip() for p in args.policy]
+    if not all(policies):
+        ap.error(f"--policy: an empty name among {args.policy}")
+    dup = sorted({p for p in policies if policies.count(p) > 1})
     if dup:
         ap.error(f"--policy: {', '.join(dup)} given more than once (each policy is evaluated once)")
-    try:  # usage errors before any episode: exit 2 with a message
-        from tether_env.envs.sensors import resolve as resolve_sensors
-
-        try:
-            resolve_sensors(None if args.sensor_noise == "none" else args.sensor_noise, level)
-        except ValueError as exc:
-            raise ValueError(f"--sensor-noise-level: {exc}") from None
-        for p in args.policy:
-            check_policy_spec(p)
-        if args.out:
-            prepare_out_dir(args.out, "--out")
-    except ValueError as exc:
-        ap.error(str(exc))
+    if args.dispersions == "gram" and args.episodes > N_GRAM_PROFILES:
+        ap.error(f"--episodes {args.episodes}: at most {N_GRAM_PROFILES} with --dispersions gram (evaluation seed k "
+                 f"flies Mars-GRAM profile k, and there are {N_GRAM_PROFILES} profiles)")
+    problem = memory_problem(args.episodes, ROW_BYTES * len(policies), f"episodes of {len(policies)} policies")
+    if problem:
+        ap.error(f"--episodes {args.episodes}: {problem}")
+    cores = usable_cores()
+    workers = args.workers
+    if workers is not None and workers > cores:
+        print(f"{ap.prog}: note: --workers {workers}: capped at {cores}, the cores this process may use "
+              "(more processes would only share them)", file=sys.stderr)
+        workers = cores
+    if args.out is not None and not args.out.strip():
+        ap.error("--out: an empty path; name a folder")
+    if args.out is None and (args.overwrite or args.resume):
+        ap.error(f"{'--overwrite' if args.overwrite else '--resume'}: needs --out (the folder of the run)")
+    if args.overwrite and args.resume:
+        ap.error("--overwrite and --resume: choose one (--resume keeps the folder's finished seeds, --overwrite "
+                 "starts again)")
     for flag, value in (("--ceiling", args.ceiling), ("--held-ceiling", args.held_ceiling)):
         if value not in ("auto", "none"):  # a named file: readable and per-seed, before any episode
             try:
@@ -671,35 +1086,86 @@ def main(argv=None) -> int:
                 ceiling_hold_s(value)
             except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
                 ap.error(f"{flag} {value}: not a per-seed result file of agents.evaluation.ceiling ({exc!r})")
+    keep = None
+    try:  # usage errors before any episode: exit 2 with a message
+        from tether_env.envs.sensors import resolve as resolve_sensors
+
+        try:
+            resolve_sensors(None if args.sensor_noise == "none" else args.sensor_noise, level)
+        except ValueError as exc:
+            raise ValueError(f"--sensor-noise-level: {exc}") from None
+        from tether_env.envs.core import build_config
+
+        try:
+            build_config(scenario=args.scenario, model=args.model, dispersions=args.dispersions)
+        except ValueError as exc:
+            raise ValueError(f"--scenario: {exc}") from None
+        if args.ctrl_dt is not None:
+            try:
+                cfg = build_config(scenario=args.scenario, model=args.model, ctrl_dt_s=args.ctrl_dt)
+            except ValueError as exc:
+                raise ValueError(f"--ctrl-dt {args.ctrl_dt:g}: {exc}") from None
+            if cfg.max_steps > MAX_CONTROL_STEPS:
+                t = cfg.scenario.run.max_time_s
+                raise ValueError(f"--ctrl-dt {args.ctrl_dt:g}: {cfg.max_steps} control steps an episode (run.max_time_s "
+                                 f"{t:g} s); at most {MAX_CONTROL_STEPS}, a control step >= {t / MAX_CONTROL_STEPS:g} s")
+        for p in policies:
+            check_policy_spec(p)
+        if args.out:
+            earlier = Path(args.out) / "results.json"
+            if args.resume and earlier.is_file():
+                try:
+                    keep = load_results(earlier)
+                except ValueError as exc:
+                    raise ValueError(f"--resume: {exc}") from None
+                prepare_out_dir(args.out, "--out")
+            else:
+                prepare_out_dir(args.out, "--out", owned=OUT_FILES, overwrite=args.overwrite)
+    except ValueError as exc:
+        ap.error(str(exc))
+    if keep is not None and not keep.get("partial"):  # a finished run: its table, nothing to fly
+        print(f"{ap.prog}: --resume: {args.out}/results.json is of a finished run; nothing to fly "
+              "(--overwrite flies it again)", file=sys.stderr)
+        if args.json:
+            print(dumps_json({k: v for k, v in keep.items() if k != "trajectories"}, indent=1))
+        else:
+            print(_header(keep))
+            print(table(keep["summaries"], keep["target_apoapsis_km"]))
+        return 0
     try:
-        res = evaluate(args.policy, args.scenario, args.dispersions, args.episodes, args.model, args.ctrl_dt,
-                       args.workers, record=args.out is not None,
+        res = evaluate(policies, args.scenario, args.dispersions, args.episodes, args.model, args.ctrl_dt,
+                       workers, record=args.out is not None,
                        ceiling=None if args.ceiling == "none" else args.ceiling, per_episode=args.per_episode,
                        held_ceiling=None if args.held_ceiling == "none" else args.held_ceiling,
                        sensor_noise=None if args.sensor_noise == "none" else args.sensor_noise,
-                       sensor_noise_level=level)
+                       sensor_noise_level=level, progress=not (args.json or args.no_progress), keep=keep)
+    except EvaluationInterrupted as exc:
+        with signals_held():
+            res = exc.result
+            where = "nothing written (no --out)"
+            if args.out:
+                done = res["partial"]["episodes_finished"]
+                tab = table(res["summaries"], res["target_apoapsis_km"]) if done else None
+                _write(res, Path(args.out), _header(res), tab, plots=False)
+                where = f"their rows are in {args.out}/results.json (partial); rerun with --resume to finish"
+            print(f"{ap.prog}: {exc}; {where}", file=sys.stderr)
+        return 128 + exc.signum
+    except ResumeMismatch as exc:  # found before any episode
+        ap.error(f"--resume {args.out}/results.json: {exc}")
     except ValueError as exc:  # an invalid scenario or environment argument
         print(f"{ap.prog}: error: {exc}", file=sys.stderr)
         return 2
     tab = table(res["summaries"], res["target_apoapsis_km"])
-    header = (f"{res['scenario']}, {res['dispersions']} dispersions, {res['model']} model, seeds "
-              f"{res['seeds'][0]}..{res['seeds'][1]} ({res['episodes']}), {res['workers']} workers, "
-              f"{res['wall_s']:.0f} s wall")
-    if res["sensor_noise"] is not None:
-        sn = res["sensor_noise"]
-        header += f", sensor noise {sn['name']} x {sn['level']:g}"
+    header = _header(res)
     if args.json:
         print(dumps_json({k: v for k, v in res.items() if k != "trajectories"}, indent=1))
     else:
         print(header)
         print(tab)
     if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "results.json").write_text(dumps_json(res, indent=1) + "\n")
-        (out / "table.md").write_text(header + "\n\n" + tab + "\n")
-        plot(res, out)
-        print(f"wrote {out}/results.json, table.md, distributions.png, trajectories.png", file=sys.stderr)
+        with signals_held():
+            names = _write(res, Path(args.out), header, tab)
+        print(f"wrote {args.out}/{', '.join(names)}", file=sys.stderr)
     return 0
 
 

@@ -231,7 +231,8 @@ def test_ceiling_share_counts_the_ceilings_feasible_seeds_a_policy_flies():
 
 
 def test_evaluation_reads_the_committed_ceiling_file(tmp_path):
-    """A ceiling file for the evaluated tier adds the ceiling row; a file missing a seed is an error."""
+    """A ceiling file for the evaluated tier adds the ceiling row; a file missing a seed gives its
+    shares over the seeds it covers (and says so), one covering none is refused before any episode."""
     import json as _json
 
     from agents.evaluation.evaluate import eval_seeds
@@ -244,7 +245,12 @@ def test_evaluation_reads_the_committed_ceiling_file(tmp_path):
     assert list(res["summaries"])[0] == "ceiling" and res["summaries"]["ceiling"]["within_limits"] == 2
     assert res["summaries"]["passive"]["ceiling_share"]["ceiling_feasible"] == 2
     f.write_text(_json.dumps({"rows": rows[:1]}))
-    with pytest.raises(ValueError, match="no result for 1 of the 2 seeds"):
+    res = evaluate(["passive"], episodes=2, workers=1, ceiling=f)
+    assert res["summaries"]["ceiling"]["episodes"] == 1 and res["summaries"]["ceiling"]["seeds_covered"] == 1
+    share = res["summaries"]["passive"]["ceiling_share"]
+    assert (share["seeds_covered"], share["seeds"], share["ceiling_feasible"]) == (1, 2, 1)
+    f.write_text(_json.dumps({"rows": [{"seed": 7, "feasible": True, "reason": None}]}))
+    with pytest.raises(ValueError, match="no result for any of the 2 seeds"):
         evaluate(["passive"], episodes=2, workers=1, ceiling=f)
 
 
