@@ -140,14 +140,15 @@ SCHEMA: dict[str, Key] = {
                        "training steps (rounded up to whole rollouts; --total-timesteps overrides)", "ours"),
     "policy": Key("string", f"one of {', '.join(POLICIES)}", "MlpPolicy", "SB3's policy class", "ours"),
     "policy_kwargs": Key("mapping", "keys net_arch (a list of widths in [1, 4096], at most 16, or {pi: [...], vf: "
-                         f"[...]}}), activation_fn (one of {', '.join(ACTIVATIONS)}), log_std_init (a finite "
-                         "number), ortho_init (true or false)", "SB3's", "the actor-critic network", "ours"),
+                         f"[...]}}), activation_fn (one of {', '.join(ACTIVATIONS)}), log_std_init (a number "
+                         "in [-20, 20]), ortho_init (true or false)", "SB3's", "the actor-critic network", "ours"),
     "normalize": Key("mapping", "keys norm_obs, norm_reward (true or false), clip_obs, clip_reward, epsilon "
                      "(finite numbers > 0)", "{norm_obs: true, norm_reward: true}",
                      "VecNormalize's arguments (its gamma is the config's)", "ours"),
     "eval_freq": Key("integer", "an integer >= 1", "none: no held-out checks",
                      "steps between held-out checks (the best model is kept on them)", "ours"),
-    "n_eval_episodes": Key("integer", "an integer >= 1 (eval_seed_base + n_eval_episodes <= the evaluation seeds)",
+    "n_eval_episodes": Key("integer", "an integer in [1, 100000] (eval_seed_base + n_eval_episodes <= the evaluation "
+                           "seeds)",
                            "32", "held-out seeds each check flies", "ours"),
     "eval_seed_base": Key("integer", "an integer >= 0, the held-out seeds below the evaluation seeds and apart "
                           "from the training lanes' seeds", "900000000", "the first held-out seed", "ours"),
@@ -275,9 +276,9 @@ def _policy_kwargs(v) -> dict:
         raise Bad(f"activation_fn: {show(pk['activation_fn'])} is not one of {', '.join(ACTIVATIONS)}")
     if "log_std_init" in pk:
         try:
-            _number("log_std_init", pk["log_std_init"])
+            _number("log_std_init", pk["log_std_init"], lo=-20.0, hi=20.0)
         except Bad:
-            raise Bad(f"log_std_init: {show(pk['log_std_init'])} is not a finite number") from None
+            raise Bad(f"log_std_init: {show(pk['log_std_init'])} is not a number in [-20, 20]") from None
     if "ortho_init" in pk and not isinstance(pk["ortho_init"], bool):
         raise Bad(f"ortho_init: {show(pk['ortho_init'])} is not true or false")
     return pk
@@ -431,9 +432,12 @@ def validate(hp, where: str, env_id: str, base_dir: Path | None = None, seed: in
         key = "n_envs"
         if key in out:
             out[key] = _integer(key, out[key], 1, 65536, whole_floats=True)
-        for key in ("eval_freq", "checkpoint_freq", "n_eval_episodes"):
+        for key in ("eval_freq", "checkpoint_freq"):
             if key in out:
                 out[key] = _integer(key, out[key], 1, None, whole_floats=True)
+        key = "n_eval_episodes"  # one lane each, flown at once
+        if key in out:
+            out[key] = _integer(key, out[key], 1, 100_000, whole_floats=True)
         key = "eval_seed_base"
         if key in out:
             out[key] = _integer(key, out[key], 0, None, whole_floats=True)
