@@ -25,12 +25,12 @@ def _calibrated():
     return load_scenario("paper_calibrated")  # a frozen scenario: one load serves every test
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def calibrated():
     return _calibrated()
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def vacuum(calibrated):
     """The calibrated scenario with no atmosphere: only gravity and the tether act."""
     return calibrated.replace(**{"atmosphere.density_scale": 0.0})

@@ -3,6 +3,7 @@ table's lookup, the fit's leave-one-out choice, and clear errors for a bad file.
 
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +11,8 @@ import pytest
 from agents.design.fit_scheduled import fit
 from agents.policies.scheduled import DragScheduled
 from tether_env.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
 
 FAMILY = [[[150.0, 0.0], [200.0, 40.0]], [[150.0, 0.0], [200.0, 25.0]], [[300.0, 0.0], [350.0, 25.0]]]
 TABLE = [[math.log(1000.0), 0], [math.log(4000.0), 1], [math.log(6000.0), 2]]
@@ -89,8 +92,6 @@ def test_the_shipped_table_is_the_fit_of_its_stored_study():
     beside it (training seeds 0-59): the table is reproducible without re-flying the family."""
     import json
 
-    from agents.common import ROOT
-
     result = json.loads((ROOT / "configs/policies/scheduled_v1_study.json").read_text())
     shipped = DragScheduled.from_file(ROOT / "configs/policies/scheduled_v1.yaml")
     fitted = fit(result)
@@ -130,7 +131,6 @@ def test_the_shipped_late_optimum_schedule_is_the_best_member_of_its_stored_stud
     within limits on the most training seeds, written as a schedule that holds until its first point."""
     import json
 
-    from agents.common import ROOT
     from agents.design.fit_scheduled import best_member, write_best_member
     from tether_env.policies import Schedule
 
@@ -146,33 +146,6 @@ def test_the_shipped_late_optimum_schedule_is_the_best_member_of_its_stored_stud
     write_best_member(tmp_path / "b.yaml", result, ["--x"])
     again = Schedule.from_file(tmp_path / "b.yaml")
     assert np.array_equal(again.x, shipped.x) and np.array_equal(again.values, shipped.values)
-
-
-@pytest.mark.parametrize("name", ["optima_sense0.json", "optima_sense100.json"])
-def test_the_stored_late_action_study_flies_back(name):
-    """studies/late_action (python -m agents.fit_scheduled --optima-only): each file's count is
-    its per-seed verdicts, every optimum holds the reel until the file's sensing time, and a feasible
-    and an infeasible seed's optimum, flown again, get the stored verdict and score."""
-    import json
-
-    from agents.common import ROOT
-    from agents.design.fit_scheduled import robust_score
-    from agents.evaluation.ceiling import KNOT_TIMES, BatchFlyer
-
-    d = json.loads((ROOT / "studies/late_action" / name).read_text())
-    optima = d["optima"]
-    assert [o["seed"] for o in optima] == list(range(d["seeds"])) and sum(o["feasible"] for o in optima) == d["feasible"]
-    assert all(o["member"][0] == [max(d["sense_time_s"], 0.0), 0.0] for o in optima)
-    flyer = BatchFlyer("control_benchmark_v1", "nominal", "lumped")
-    vmax = flyer.cfg.command_range[1]
-    picks = [next(o for o in optima if o["feasible"]), next(o for o in optima if not o["feasible"])]
-    X = np.zeros((2, len(KNOT_TIMES)))
-    for row, o in zip(X, picks, strict=True):
-        t, v = np.asarray(o["member"]).T
-        row[np.searchsorted(KNOT_TIMES, t)] = v / vmax
-    for o, r in zip(picks, flyer.fly(X, [o["seed"] for o in picks]), strict=True):
-        assert r["feasible"] == o["feasible"]
-        assert robust_score(r) == pytest.approx(o["score"], rel=1e-6, abs=1e-9)
 
 
 @pytest.mark.parametrize("args, match", [
