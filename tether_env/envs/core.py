@@ -33,6 +33,7 @@ from tether_env.envs.sensors import resolve as resolve_sensors
 from tether_env.physics import deployer as dep
 from tether_env.physics import registry
 from tether_env.physics.measure import POLICY_COLUMNS, measure_python
+from tether_env.physics.model import TetherModel
 from tether_env.physics.registry import make_model
 from tether_env.scenario import FIXED_STEP_METHODS, Scenario, ScenarioError, load_scenario
 
@@ -148,7 +149,7 @@ class EnvConfig:
     shaping_gamma: float
     weights: dict
     render_mode: str | None
-    base_model: object = field(repr=False)
+    base_model: TetherModel = field(repr=False)
     # limits and scales (SI)
     strength_N: float = 0.0
     tension_limit_N: float = 0.0
@@ -312,6 +313,8 @@ def kernel_constants(cfg: EnvConfig, lim: EpisodeLimits | None = None):
     observation's columns (-1: time), offsets and scales; the limits ``lim`` of an episode (default:
     those of the base scenario, ``cfg.limits``)."""
     lim = cfg.limits if lim is None else lim
+    if lim is None:
+        raise ValueError("kernel_constants: the config has no limits (an EnvConfig from build_config has)")
     prm = np.zeros(K.N_PRM)
     w = cfg.weights
     prm[K.P_DT] = cfg.ctrl_dt_s
@@ -368,7 +371,8 @@ class ThreadTuner:
         for c in self.candidates:
             if self.avg[c] is None:
                 return c
-        best = min(self.candidates, key=lambda c: self.avg[c])
+        timed = {c: v for c, v in self.avg.items() if v is not None}  # every candidate, by the loop above
+        best = min(self.candidates, key=timed.__getitem__)
         if len(self.candidates) > 1 and self._calls % self.explore_every == 0:
             others = [c for c in self.candidates if c != best]
             self._turn = (self._turn + 1) % len(others)
@@ -510,6 +514,8 @@ class Batch:
         cfg = self.cfg
         scn = model.scenario
         lim = cfg.limits if scn is cfg.scenario else episode_limits(scn, model.dp, cfg.action_mode, cfg.ctrl_dt_s)
+        if lim is None:
+            raise ValueError("_set_limits: the config has no limits (an EnvConfig from build_config has)")
         prm, _, _, scale = kernel_constants(cfg, lim)
         self.limits[i] = lim
         self._lane_prm[i] = prm
@@ -540,7 +546,7 @@ class Batch:
             disp.check(tier, base, build=_build_initial)
             self._checked_tiers.add(tier)
         values = disp.draw(tier, rng, base, eval_index=eval_index)
-        extra = {}
+        extra: dict = {}
         if options:
             unknown = set(options) - {"overrides"}
             if unknown:
@@ -790,7 +796,7 @@ class Batch:
             raise ValueError("set_state: 'sensing['rng']' is not the state of a PCG64 generator (the episode's "
                              "noise generator)")
         try:
-            np.random.PCG64().state = rng
+            np.random.PCG64().state = rng  # type: ignore[assignment]  # a JSON-shaped dict is what it takes
         except (TypeError, ValueError, KeyError) as exc:
             raise ValueError(f"set_state: 'sensing['rng']' is not a valid PCG64 state ({exc})") from None
 
@@ -830,7 +836,7 @@ class Batch:
                         self._obs_cols, self._obs_off, self._lane_obs_scale, OBS_BOUND)
 
     def _readouts(self, m_row) -> dict:
-        out = {k: float(m_row[c]) for k, c in INFO_READOUTS}
+        out: dict[str, float | None] = {k: float(m_row[c]) for k, c in INFO_READOUTS}
         temp = float(m_row[K.M_TEMPERATURE_MAX])
         out["temperature_max_K"] = None if math.isnan(temp) else temp  # None: thermal model off
         return out
