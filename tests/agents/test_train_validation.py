@@ -429,7 +429,7 @@ def test_the_command_stopped_by_a_signal_exits_and_its_run_is_refused(tmp_path, 
     run = tmp_path / "runs" / "r"
     proc = subprocess.Popen([sys.executable, "-m", "agents.train", "--config", str(p), "--out", str(tmp_path / "runs"),
                              "--name", "r", "--no-progress"], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, process_group=0)
     try:
         for _ in range(6000):  # wait (at most ~10 min, a hang guard) for the first checkpoint
             if proc.poll() is not None or list((run / "checkpoints").glob("model_*_steps.zip")):
