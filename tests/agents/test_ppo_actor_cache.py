@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from agents import policies as P
+from agents.policies import ppo as P
 
 RUN = "agents/pretrained/ppo_rate_residual_v1_lagrangian_stack4"
 
