@@ -2,6 +2,7 @@
 
     python -m agents.ceiling --scenario control_benchmark_v1 --dispersions nominal --seeds 200 \\
         [--budget 240] [--workers 2 | --executor dask [--address tcp://host:8786]] --out out/ceiling
+        [--seed-range A:B | --seed-list K,K,...] [--export FILE] [--no-progress]
 
 Each evaluation seed fixes a draw of the dispersions (density, entry, libration, coefficients). The
 system is deterministic given its draw, so the best open-loop schedule flown *with the draw known*
@@ -35,8 +36,18 @@ first (one episode; the search goes on as usual if it is not within limits): re-
 a change that only moves the limits costs one episode for each seed that stays feasible.
 A feasible schedule is re-flown at a fine step (``--verify-step-fraction``, default
 0.03125 of the RK4 stability limit): the peak tension there tells whether the constraint is
-converged at the environment's own step. Finished seeds are kept: a rerun with the same arguments
-resumes. ``summary.json``, ``ceiling.csv`` and ``ceiling.png`` summarise.
+converged at the environment's own step (0 skips it; else a fraction in [1/64, 1]:
+:data:`MIN_VERIFY_STEP_FRACTION`). Finished seeds are kept: a rerun with the same arguments
+resumes. ``summary.json``, ``ceiling.csv`` and ``ceiling.png`` summarise (valid JSON: a number that
+is not finite, e.g. the fine-step ratios when nothing was re-flown, is null).
+
+The seeds: ``--seeds N`` the first N evaluation seeds (those ``agents.evaluate --episodes N``
+flies), ``--seed-range A:B`` those of indices A <= k < B (seed ``EVAL_SEED_BASE + k``), or
+``--seed-list 3,7,9``. Every argument is checked before the first episode (one line naming the
+flag, exit 2), ``--export``'s path and the memory the seeds' rows take included; ``--workers`` is
+capped at the cores this process may use. SIGINT (Ctrl-C) or SIGTERM stops the workers (which
+also end by themselves when this process dies), keeps the finished seeds' files, says so in one
+line and exits 130 / 143; the same command then goes on from them.
 """
 
 from __future__ import annotations

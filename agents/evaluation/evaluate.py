@@ -2,14 +2,16 @@
 
     python -m agents.evaluate --policy passive npc:configs/policies/npc_v1.yaml select:agents/pretrained/select_v1 \\
         --scenario control_benchmark_v1 --dispersions nominal --episodes 200 [--model lumped] [--ctrl-dt 1]
-        [--workers N] [--per-episode] [--sensor-noise flight [--sensor-noise-level X]] [--json] [--out DIR]
+        [--workers N] [--per-episode] [--sensor-noise flight [--sensor-noise-level X]] [--json]
+        [--out DIR [--overwrite | --resume]] [--no-progress]
 
 Episode k flies seed ``EVAL_SEED_BASE + k`` (:data:`tether_env.envs.EVAL_SEEDS` first, continued past
 its 100 entries), the same for every policy, so the comparison is paired.
 
-How the episodes run: the seeds are dealt into chunks, one per worker process (interleaved, so the
-chunks cost about the same; one numba and one BLAS thread per worker: the processes are the
-parallelism), and each chunk flies every policy (:func:`fly_chunk`). The policies that can fly as
+How the episodes run: the seeds are dealt into chunks, :data:`CHUNKS_PER_WORKER` per worker process
+(of :data:`MIN_CHUNK_SEEDS` seeds at least; interleaved, so the chunks cost about the same; one numba
+and one BLAS thread per worker: the processes are the parallelism), and each chunk flies every policy
+(:func:`fly_chunk`). The policies that can fly as
 lanes (:attr:`tether_env.policies.Policy.batchable`: passive, schedules, tension-setpoint, npc,
 the learned selectors, deterministic PPO agents) fly together as the lanes of one native vector
 environment per action mode (:func:`fly_shared`, :func:`tether_env.envs.rollout.run_shared`): one
@@ -67,7 +69,25 @@ read the truth, so the rows say how a policy does when its measurements are a sp
 ceiling rows are unchanged by it (their schedules are open loop, flown with the draw known).
 
 ``--json`` prints the summary (and per-episode rows) as JSON instead; ``--out DIR`` writes
-``results.json``, ``table.md`` and the plots ``distributions.png`` and ``trajectories.png``.
+``results.json``, ``table.md`` and the plots ``distributions.png`` and ``trajectories.png`` into a
+new or empty folder (``--overwrite`` replaces these files in one that is not). A progress bar over
+the episodes of all workers goes to stderr (none under ``--json`` or with ``--no-progress``).
+
+Every argument is checked before the first episode (one line naming the flag, exit 2): the policy
+names (:func:`agents.evaluation.registry.check_policy_spec`), the scenario and control step (at most
+:data:`MAX_CONTROL_STEPS` steps an episode), the ceiling files, ``--out``, and what the run would
+take: ``--episodes`` while its rows fit in half the available memory (:data:`ROW_BYTES` a row), at
+most 200 with ``gram`` (its Mars-GRAM profiles; past them seed k would re-fly profile k mod 200), and
+``--workers`` capped at the cores this process may use (with a note). A ceiling file that covers
+only some of the seeds gives its shares over those, and says so (``seeds_covered`` of ``seeds``,
+the table's "over k of n seeds").
+
+Interrupted: SIGINT (Ctrl-C) or SIGTERM stops the pool's workers (which also end by themselves when
+this process dies, however: :func:`exit_with_parent`), writes the rows of the seeds every policy
+finished (the finished chunks) to ``--out``'s ``results.json`` marked ``partial`` (and its table to
+``table.md``), says so in one line and exits 130 / 143. The same command with ``--resume`` keeps
+those seeds and flies the others, to the rows of an uninterrupted run (the non-finite values that
+``results.json`` writes as null are restored from ``partial.nonfinite``).
 """
 
 from __future__ import annotations
@@ -978,11 +998,15 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--scenario", default="control_benchmark_v1",
                     help="benchmark scenario (a name in configs/scenarios or a YAML file; default the current benchmark, v1)")
     ap.add_argument("--dispersions", default="nominal", choices=tuple(dispersion_names()),
-                    help="dispersion set (tether_env/dispersions.py; gram: evaluation seed k flies Mars-GRAM profile k)")
-    ap.add_argument("--episodes", type=positive_int, default=100, help="episodes per policy, >= 1")
+                    help="dispersion set (tether_env/dispersions.py; gram: evaluation seed k flies Mars-GRAM profile k, "
+                         "so at most 200 episodes)")
+    ap.add_argument("--episodes", type=positive_int, default=100,
+                    help="episodes per policy, >= 1 (as many as their rows fit in memory)")
     ap.add_argument("--model", default="lumped", choices=model_choices(), help="the environment's model")
-    ap.add_argument("--ctrl-dt", type=float, default=None, help="control step, s (default: the scenario's)")
-    ap.add_argument("--workers", type=positive_int, default=None, help="processes, >= 1 (default: all cores)")
+    ap.add_argument("--ctrl-dt", type=float, default=None,
+                    help=f"control step, s (default: the scenario's; at most {MAX_CONTROL_STEPS} steps an episode)")
+    ap.add_argument("--workers", type=positive_int, default=None,
+                    help="processes, >= 1 (default, and at most: the cores this process may use)")
     ap.add_argument("--per-episode", action="store_true",
                     help="fly every policy one episode at a time in the process pool (default: the batchable "
                          "policies as shared lanes of a vector environment per chunk of seeds; the same rows)")
@@ -1155,17 +1179,17 @@ def main(argv=None) -> int:
     except ValueError as exc:  # an invalid scenario or environment argument
         print(f"{ap.prog}: error: {exc}", file=sys.stderr)
         return 2
-    tab = table(res["summaries"], res["target_apoapsis_km"])
-    header = _header(res)
-    if args.json:
-        print(dumps_json({k: v for k, v in res.items() if k != "trajectories"}, indent=1))
-    else:
-        print(header)
-        print(tab)
-    if args.out:
-        with signals_held():
+    with signals_held():  # the run is done: a signal now cannot lose it
+        tab = table(res["summaries"], res["target_apoapsis_km"])
+        header = _header(res)
+        if args.json:
+            print(dumps_json({k: v for k, v in res.items() if k != "trajectories"}, indent=1))
+        else:
+            print(header)
+            print(tab)
+        if args.out:
             names = _write(res, Path(args.out), header, tab)
-        print(f"wrote {args.out}/{', '.join(names)}", file=sys.stderr)
+            print(f"wrote {args.out}/{', '.join(names)}", file=sys.stderr)
     return 0
 
 

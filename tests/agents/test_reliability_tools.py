@@ -207,6 +207,23 @@ def test_progress_is_on_stderr_and_quiet_under_json_or_no_progress(capsys, tmp_p
     assert rc == 0 and "2/2 [" not in err
 
 
+def test_a_finished_out_folder_is_refused_resumed_as_it_is_or_overwritten(capsys, tmp_path):
+    d = tmp_path / "run"
+    argv = ["--policy", "passive", "--episodes", "1", "--workers", "1", "--dispersions", "none", "--ceiling", "none",
+            "--held-ceiling", "none", "--no-progress", "--out", str(d)]
+    rc, out, err = _main(ev, capsys, argv)
+    assert rc == 0 and sorted(p.name for p in d.iterdir()) == sorted(ev.OUT_FILES)
+    first = (d / "results.json").read_text()
+    rc, _, err = _main(ev, capsys, argv)
+    _usage_error(rc, err, "--overwrite")
+    rc, out, err = _main(ev, capsys, [*argv, "--resume"])
+    assert rc == 0 and "nothing to fly" in err and "| passive | 1 |" in out
+    assert (d / "results.json").read_text() == first
+    (d / "mine.txt").write_text("kept")
+    rc, out, err = _main(ev, capsys, [*argv, "--overwrite"])
+    assert rc == 0 and (d / "mine.txt").read_text() == "kept"  # only this command's files are replaced
+
+
 # --- agents.evaluate: interruption, in this process ----------------------------------------------
 def _interrupt_second_chunk(monkeypatch, how):
     """fly_chunk that flies its first call and is interrupted (``how``) in its second."""
