@@ -122,7 +122,7 @@ MAX_SHARED_LANES = 1024  # lanes (policies x seeds) of one shared vector environ
 #: chunks of seeds per worker (fly_chunk), and the fewest seeds a chunk holds: a finished chunk is what
 #: an interrupted run keeps (and what the progress bar counts), while each chunk costs a vector
 #: environment's set-up (~0.5 CPU-s; 24 seeds of the main job's policies: 25.9 CPU-s as one chunk,
-#: 27.4 as four, 2026-12-24)
+#: 27.4 as four)
 CHUNKS_PER_WORKER = 4
 MIN_CHUNK_SEEDS = 5
 #: memory an episode row takes while an evaluation runs (the row, its copy from the worker, its
@@ -380,7 +380,7 @@ def _init_worker(parent_pid: int | None = None, single_thread: bool = True) -> N
     parent (which stops the pool) and runs one thread of numba and of BLAS (``single_thread``): the
     workers are the parallelism (one per core). With OpenBLAS's own threads the PPO agents' small
     matrix products spin-waited on the other worker's core: the v1 main job took 144 s and 268 CPU-s
-    against 87 s and 162 CPU-s (2026-12-23, 2 cores)."""
+    against 87 s and 162 CPU-s (2 cores)."""
     exit_with_parent(parent_pid)
     if single_thread:
         import numba
