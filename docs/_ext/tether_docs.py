@@ -570,6 +570,18 @@ def leaderboards_page() -> str:
     return "\n".join(lines).rstrip() + "\n" if lines else "No results files are in `docs/results/` yet.\n"
 
 
+def training_config_page() -> str:
+    """Every key of an ``agents.train`` config, from the schema in :mod:`agents.training.schema`."""
+    from agents.training.schema import schema_markdown
+
+    return ("# Training configuration\n\n"
+            "The keys a `python -m agents.train --config FILE` config may set under an environment id "
+            "(rl-baselines3-zoo style: `TetherAerocapture-v1: {key: value, ...}`), generated from the schema in "
+            "{py:mod}`agents.training.schema`. `python -m agents.train --config FILE --check` validates a file "
+            "and writes nothing; every refusal is one line naming the file, the id, the key, the value and what "
+            "is allowed.\n\n" + schema_markdown())
+
+
 def generate(app=None) -> list[Path]:
     """Write every generated page; the paths written (changed) this time."""
     import leaderboard
@@ -584,6 +596,7 @@ def generate(app=None) -> list[Path]:
     pages[DOCS / "reference" / "generated" / "envs.md"] = env_index(env_ids)
     pages[DOCS / "reference" / "generated" / "scenario-keys.md"] = scenario_keys_page()
     pages[DOCS / "reference" / "generated" / "cli.md"] = cli_page()
+    pages[DOCS / "reference" / "generated" / "training-config.md"] = training_config_page()
     for package in API_PACKAGES:
         pages[DOCS / "reference" / "api" / "generated" / f"{package}.md"] = api_page(package)
     pages[DOCS / "results" / "generated" / "leaderboards.md"] = leaderboards_page()
