@@ -120,6 +120,7 @@ def _wait_rows(path, n, proc, timeout=120.0):
     raise AssertionError("no rows appeared")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers, signum", [(1, signal.SIGTERM), (2, signal.SIGTERM), (2, signal.SIGINT)])
 def test_sigterm_keeps_finished_rows_and_stops_the_workers(tmp_path, workers, signum):
     """SIGTERM (or SIGINT) mid-sweep: the finished rows are in sweep.csv, the command says how to

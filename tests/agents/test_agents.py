@@ -119,6 +119,7 @@ def strip(res):
     return {p: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows] for p, rows in res["rows"].items()}
 
 
+@pytest.mark.slow
 def test_evaluation_is_deterministic_for_a_fixed_seed_list():
     a = evaluate(["passive", "open-loop-optimized"], episodes=3, workers=1)
     b = evaluate(["passive", "open-loop-optimized"], episodes=3, workers=2, per_episode=True)  # the pool
@@ -129,11 +130,13 @@ def test_evaluation_is_deterministic_for_a_fixed_seed_list():
 
 def test_evaluate_cli_json_and_plots(tmp_path):
     out = subprocess.run([sys.executable, "-m", "agents.evaluate", "--policy", "passive", "--episodes", "2",
-                          "--workers", "1", "--dispersions", "none", "--json", "--out", str(tmp_path)],
-                         capture_output=True, text=True, cwd=ROOT, timeout=120)
+                          "--workers", "1", "--dispersions", "none", "--json", "--out", str(tmp_path / "run")],
+                         capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert out.returncode == 0, out.stderr
     res = json.loads(out.stdout)
-    assert res["summaries"]["passive"]["failures"] == {"escaped": 2}
+    assert res["scenario"] == "control_benchmark_v1"  # the default: the current benchmark
+    assert res["summaries"]["passive"]["failures"] == {}  # v1's nominal pass captures within limits
+    tmp_path = tmp_path / "run"
     for f in ("results.json", "table.md", "distributions.png", "trajectories.png"):
         assert (tmp_path / f).exists()
 

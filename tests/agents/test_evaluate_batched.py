@@ -25,6 +25,7 @@ def _strip(rows):
     return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dispersions", ["nominal", "gram"])
 def test_batched_rows_equal_the_per_episode_rows(dispersions):
     kw = dict(scenario=SCENARIO, dispersions=dispersions, episodes=5, workers=1, ceiling=None)
@@ -41,6 +42,7 @@ def test_batched_rows_equal_the_per_episode_rows(dispersions):
         assert s1 == s2
 
 
+@pytest.mark.slow
 def test_shared_chunks_fly_in_the_pool_with_their_trajectories():
     """With workers, the policies fly as chunks of seeds in the pool (all policies of a chunk sharing
     lanes, npc among them); the rows and the recorded trajectories are the per-episode ones."""

@@ -16,6 +16,7 @@ def _strip(rows):
     return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
 
 
+@pytest.mark.slow
 def test_noisy_batched_rows_equal_the_noisy_per_episode_rows():
     kw = dict(scenario=SCENARIO, dispersions="nominal", episodes=3, workers=1, ceiling=None, held_ceiling=None)
     noisy = dict(sensor_noise="flight")

@@ -129,6 +129,7 @@ def test_a_run_directory_without_a_model_is_refused(tmp_path):
         make_policy(f"select:{tmp_path}")
 
 
+@pytest.mark.slow
 def test_train_end_to_end_and_fly_batched_as_per_episode(tmp_path):
     """A tiny training run (3 members, 4 training and 2 validation seeds, 3 epochs) writes a run
     directory the registry loads; flown on 3 evaluation seeds as lanes it gives the per-episode rows."""

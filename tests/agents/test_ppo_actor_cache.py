@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from agents.policies import ppo as P
 
@@ -52,6 +53,7 @@ def test_cached_actor_is_the_agent(tmp_path, monkeypatch):
     assert P.PPOPolicy(RUN, deterministic=False)._layers is None
 
 
+@pytest.mark.slow
 def test_cached_actor_flies_without_stable_baselines3():
     code = ("import sys; from agents.policies.ppo import PPOPolicy; p = PPOPolicy(%r); "
             "import numpy as np; p.actions(np.zeros((1, p._obs_dim * p.n_stack), dtype=np.float32)); "

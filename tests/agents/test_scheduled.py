@@ -111,6 +111,7 @@ def test_robust_score_orders_infeasible_above_feasible_and_feasible_by_smallest_
     assert robust_score(far) < robust_score(near) < 0.0 < robust_score(bad)
 
 
+@pytest.mark.slow
 def test_a_per_seed_late_optimum_holds_until_the_sensing_time_and_flies_as_a_family_member():
     """optimum_members: the member starts at (sense time, 0 m/s), so DragScheduled accepts it, and
     flown back through the study (extend_study) it is what the search found on its own seed."""

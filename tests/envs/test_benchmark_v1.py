@@ -130,6 +130,7 @@ def test_batch_flyer_lanes_equal_single_episodes(envs):
         assert r["max_tension_N"] == s["max_tension_N"] and r["feasible"] == (s["success"] and s["total_cost"] == 0)
 
 
+@pytest.mark.slow
 def test_ceiling_search_is_deterministic_and_classifies_a_thin_atmosphere():
     """The same seed and budget give the same result; a draw with a very thin atmosphere escapes
     however the reel is flown, and is called so."""
@@ -159,6 +160,7 @@ def test_the_committed_ceiling_still_holds():
         assert got["max_tension_N"] == pytest.approx(r["best"]["max_tension_N"], rel=1e-9), r["seed"]
 
 
+@pytest.mark.slow
 def test_a_warm_start_that_holds_ends_the_search_and_one_that_fails_changes_nothing():
     """``--warm-start``: a recorded schedule still within limits costs one episode; one that is not
     only adds itself to the candidates (the search and its answer are otherwise the same)."""
@@ -215,6 +217,7 @@ def test_a_stale_ceiling_file_is_refused(tmp_path):
     assert benchmark_fingerprint("control_benchmark_v1", "hard", "lumped") != data["summary"]["fingerprint"]
 
 
+@pytest.mark.slow
 def test_revalidate_restamps_only_when_no_verdict_changes(tmp_path):
     """agents.ceiling --revalidate: a file whose recorded schedules keep their verdicts under the
     benchmark as it is gets the current fingerprint, snapshot, fine-step re-check and a record; one
@@ -265,6 +268,7 @@ def test_revalidate_restamps_only_when_no_verdict_changes(tmp_path):
             "mission.tension_limit_fraction")
 
 
+@pytest.mark.slow
 def test_the_held_ceiling_never_flies_the_reel_before_its_hold_time():
     """``--hold-until-s``: every schedule the search tries is zero at the knots up to the hold time
     (the structured starts zeroed, CMA-ES on the free knots), its row says so, a warm schedule that

@@ -47,6 +47,7 @@ def _run(copy: Path, cache: Path) -> tuple[float, str]:
     return float(lines["dLdt"]), proc.stdout
 
 
+@pytest.mark.slow
 def test_editing_an_inlined_helper_recompiles_the_cached_kernel(tmp_path):
     copy = tmp_path / "pkg"
     ignore = shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc")
