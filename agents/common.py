@@ -112,3 +112,19 @@ def read_parameter_file(path, spec: str, what: str) -> tuple:
     if not isinstance(raw, dict):
         raise ValueError(f"{path}: expected a mapping of {what}")
     return path, raw
+
+
+def show(value, width: int = 60) -> str:
+    """``repr(value)``, cut to ``width`` characters: a hostile value stays one short line in a message."""
+    text = repr(value)
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
+def finite(x) -> bool:
+    """Whether a number is finite (an int beyond the float range is not: ``math.isfinite`` overflows)."""
+    import math
+
+    try:
+        return math.isfinite(x)
+    except OverflowError:
+        return False

@@ -26,6 +26,8 @@ import math
 
 import numpy as np
 
+from agents.common import finite, show
+
 
 def parse(raw, where: str = "curriculum") -> list[tuple[int, dict[str, float]]] | None:
     """The stages of a config's ``curriculum`` (None: no curriculum), weights normalised; ValueError
@@ -40,10 +42,10 @@ def parse(raw, where: str = "curriculum") -> list[tuple[int, dict[str, float]]] 
     for j, st in enumerate(raw):
         w = f"{where}[{j}]"
         if not isinstance(st, dict) or set(st) != {"from_step", "tiers"}:
-            raise ValueError(f"{w}: expected exactly the keys from_step and tiers, got {_show(st)}")
+            raise ValueError(f"{w}: expected exactly the keys from_step and tiers, got {show(st)}")
         t = st["from_step"]
         if isinstance(t, bool) or not isinstance(t, int) or t < 0:
-            raise ValueError(f"{w}.from_step: {_show(t)} must be an integer >= 0")
+            raise ValueError(f"{w}.from_step: {show(t)} must be an integer >= 0")
         if j == 0 and t != 0:
             raise ValueError(f"{w}.from_step: the first stage starts at 0, not {t}")
         if j > 0 and t <= stages[-1][0]:
@@ -53,28 +55,14 @@ def parse(raw, where: str = "curriculum") -> list[tuple[int, dict[str, float]]] 
             raise ValueError(f"{w}.tiers: expected a non-empty mapping of dispersion set -> weight")
         for name, wt in tiers.items():
             if name not in disp.names():
-                raise ValueError(f"{w}.tiers: {_show(name)} is not a dispersion set; allowed: {', '.join(disp.names())}")
-            if isinstance(wt, bool) or not isinstance(wt, (int, float)) or not (_finite(wt) and wt > 0):
-                raise ValueError(f"{w}.tiers.{name}: {_show(wt)} must be a finite number > 0")
+                raise ValueError(f"{w}.tiers: {show(name)} is not a dispersion set; allowed: {', '.join(disp.names())}")
+            if isinstance(wt, bool) or not isinstance(wt, (int, float)) or not (finite(wt) and wt > 0):
+                raise ValueError(f"{w}.tiers.{name}: {show(wt)} must be a finite number > 0")
         total = float(sum(tiers.values()))
         if not math.isfinite(total):
-            raise ValueError(f"{w}.tiers: the weights {_show(tiers)} overflow; give them as shares (e.g. 1 and 3)")
+            raise ValueError(f"{w}.tiers: the weights {show(tiers)} overflow; give them as shares (e.g. 1 and 3)")
         stages.append((t, {name: float(wt) / total for name, wt in tiers.items()}))
     return stages
-
-
-def _show(value, width: int = 60) -> str:
-    """``repr(value)`` cut to ``width`` characters (a message stays one short line)."""
-    text = repr(value)
-    return text if len(text) <= width else text[:width - 3] + "..."
-
-
-def _finite(x) -> bool:
-    """Whether a number is finite (an int beyond the float range is not)."""
-    try:
-        return math.isfinite(x)
-    except OverflowError:
-        return False
 
 
 class Curriculum:

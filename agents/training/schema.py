@@ -24,6 +24,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from agents.common import show
+
 #: activation functions a config may name (no eval of strings): name -> torch.nn class name
 ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "gelu": "GELU"}
 #: the devices a config may name
@@ -52,12 +54,6 @@ class Key:
     default: str
     meaning: str
     section: str  # "ppo": passed to stable-baselines3's PPO; "ours": read by agents.train
-
-
-def show(value, width: int = 60) -> str:
-    """``repr(value)``, cut to ``width`` characters (a hostile value stays one short line)."""
-    text = repr(value)
-    return text if len(text) <= width else text[:width - 3] + "..."
 
 
 def one_line(exc: BaseException) -> str:

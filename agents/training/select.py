@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import shlex
 import subprocess
 import sys
@@ -39,7 +38,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from agents.common import find_beside
+from agents.common import find_beside, finite, show
 from agents.policies.learned_select import MODEL_FILE, features
 from agents.policies.select_data import RECORD_KEYS, fly_dataset, held_records, member_knots
 from tether_env.resources import portable_name
@@ -72,7 +71,7 @@ def load_config(path) -> dict:
         raise ValueError(f"{path}: expected a mapping of {', '.join(CONFIG_KEYS)}")
     bad = [k for k in cfg if k not in CONFIG_KEYS]
     if bad:
-        raise ValueError(f"{path}: unknown key {_show(bad[0])}; allowed: {', '.join(CONFIG_KEYS)}")
+        raise ValueError(f"{path}: unknown key {show(bad[0])}; allowed: {', '.join(CONFIG_KEYS)}")
     for key in ("scenario", "library", "train_seeds", "val_seeds"):
         if key not in cfg:
             raise ValueError(f"{path}: missing key {key!r}")
@@ -86,32 +85,30 @@ def load_config(path) -> dict:
            "max_input_ratio": None, "seed": 1, **cfg}
     for key, lo, hi in (("sense_time_s", 10.0, 400.0), ("learning_rate", 1e-6, 1.0), ("weight_decay", 0.0, 1.0)):
         v = out[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (_finite(v) and lo <= v <= hi):
-            raise ValueError(f"{path}: {key}: {_show(v)} must be a number in [{lo:g}, {hi:g}]")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (finite(v) and lo <= v <= hi):
+            raise ValueError(f"{path}: {key}: {show(v)} must be a number in [{lo:g}, {hi:g}]")
     for key, lo, hi in (("feature_every_s", 1, 400), ("epochs", 1, 100_000), ("batch_size", 1, 100_000),
                         ("seed", 0, 2**31 - 1), ("ood_components", 0, 4096), ("input_components", 0, 4096)):
         v = out[key]
         if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-            raise ValueError(f"{path}: {key}: {_show(v)} must be an integer in [{lo}, {hi}]")
+            raise ValueError(f"{path}: {key}: {show(v)} must be an integer in [{lo}, {hi}]")
     h = out["hidden"]
     if not isinstance(h, list) or not h or any(isinstance(x, bool) or not isinstance(x, int) or not 1 <= x <= 4096 for x in h):
-        raise ValueError(f"{path}: hidden: {_show(h)} must be a non-empty list of layer widths in [1, 4096]")
+        raise ValueError(f"{path}: hidden: {show(h)} must be a non-empty list of layer widths in [1, 4096]")
     c = out["score_clip"]
     if (not isinstance(c, list) or len(c) != 2 or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in c)
-            or not (_finite(c[0]) and _finite(c[1]) and c[0] < c[1])):
-        raise ValueError(f"{path}: score_clip: {_show(c)} must be [low, high], finite numbers with low < high")
+            or not (finite(c[0]) and finite(c[1]) and c[0] < c[1])):
+        raise ValueError(f"{path}: score_clip: {show(c)} must be [low, high], finite numbers with low < high")
     for key in ("max_record_residual", "max_input_ratio"):
         z = out[key]
-        if z is not None and (isinstance(z, bool) or not isinstance(z, (int, float)) or not (_finite(z) and z > 0)):
-            raise ValueError(f"{path}: {key}: {_show(z)} must be a finite number > 0 (or null: always trust the network)")
+        if z is not None and (isinstance(z, bool) or not isinstance(z, (int, float)) or not (finite(z) and z > 0)):
+            raise ValueError(f"{path}: {key}: {show(z)} must be a finite number > 0 (or null: always trust the network)")
     gated = out["max_record_residual"] is not None or out["max_input_ratio"] is not None
     if gated and out["fallback"] is None:
         raise ValueError(f"{path}: max_record_residual / max_input_ratio: a gate needs a fallback (an npc file)")
     if out["fallback"] is not None:
-        from agents.common import find_beside
-
         if not isinstance(out["fallback"], str) or find_beside(path, out["fallback"]) is None:
-            raise ValueError(f"{path}: fallback {_show(out['fallback'])}: no such file")
+            raise ValueError(f"{path}: fallback {show(out['fallback'])}: no such file")
     na = out.get("noise_augment")
     if na is not None:
         shape_ok = (isinstance(na, dict) and set(na) == {"level", "copies", "sigmas"} and isinstance(na["sigmas"], dict)
@@ -119,26 +116,12 @@ def load_config(path) -> dict:
         if not shape_ok:
             raise ValueError(f"{path}: noise_augment: expected {{level, copies, sigmas: {{{', '.join(RECORD_KEYS)}}}}}")
         nums = [na["level"], *na["sigmas"].values()]
-        if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not (_finite(v) and v >= 0) for v in nums):
+        if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not (finite(v) and v >= 0) for v in nums):
             raise ValueError(f"{path}: noise_augment: level and sigmas must be finite numbers >= 0")
         if isinstance(na["copies"], bool) or not isinstance(na["copies"], int) or not 1 <= na["copies"] <= 100:
-            raise ValueError(f"{path}: noise_augment: copies: {_show(na['copies'])} must be an integer in [1, 100]")
+            raise ValueError(f"{path}: noise_augment: copies: {show(na['copies'])} must be an integer in [1, 100]")
     out["_train"], out["_val"], out["_path"] = tr, va, path
     return out
-
-
-def _show(value, width: int = 60) -> str:
-    """``repr(value)`` cut to ``width`` characters (a message stays one short line)."""
-    text = repr(value)
-    return text if len(text) <= width else text[:width - 3] + "..."
-
-
-def _finite(x) -> bool:
-    """Whether a number is finite (an int beyond the float range is not)."""
-    try:
-        return math.isfinite(x)
-    except OverflowError:
-        return False
 
 
 def _scenario_and_model(cfg: dict, path) -> None:
@@ -149,20 +132,20 @@ def _scenario_and_model(cfg: dict, path) -> None:
 
     scn = cfg["scenario"]
     if not isinstance(scn, str) or not scn.strip():
-        raise ValueError(f"{path}: scenario: {_show(scn)} is not a scenario name or file")
+        raise ValueError(f"{path}: scenario: {show(scn)} is not a scenario name or file")
     try:
         load_scenario(scn)
     except Exception as exc:  # noqa: BLE001 - whatever the scenario loader refuses, one line naming it
-        raise ValueError(f"{path}: scenario: {_show(scn)}: {' '.join(str(exc).split())}") from None
+        raise ValueError(f"{path}: scenario: {show(scn)}: {' '.join(str(exc).split())}") from None
     d = cfg.get("dispersions", "nominal")
     if not isinstance(d, str) or d not in disp.names():
-        raise ValueError(f"{path}: dispersions: {_show(d)} is not one of {', '.join(disp.names())}")
+        raise ValueError(f"{path}: dispersions: {show(d)} is not one of {', '.join(disp.names())}")
     m = cfg.get("model", "lumped")
     if not isinstance(m, str) or m not in model_choices():
-        raise ValueError(f"{path}: model: {_show(m)} is not one of {', '.join(model_choices())}")
+        raise ValueError(f"{path}: model: {show(m)} is not one of {', '.join(model_choices())}")
     lib = cfg["library"]
     if not isinstance(lib, str) or not lib.strip():
-        raise ValueError(f"{path}: library: {_show(lib)} is not a file name")
+        raise ValueError(f"{path}: library: {show(lib)} is not a file name")
 
 
 def library_members(cfg: dict) -> list:
