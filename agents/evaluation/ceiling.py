@@ -299,6 +299,8 @@ def run_ceiling(scenario: str, dispersions: str, seeds: list[int], out: Path, *,
             if executor == "serial" or workers <= 1 and executor != "dask":
                 for t in tasks:
                     keep(_task(t))
+            elif executor == "process" and not tasks:
+                pass
             elif executor == "process":
                 old = os.environ.get("NUMBA_NUM_THREADS")
                 os.environ["NUMBA_NUM_THREADS"] = "1"  # one core per worker; the children inherit it

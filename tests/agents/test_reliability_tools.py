@@ -409,6 +409,8 @@ POLICIES = ["passive", " passive", "rate:5", "rate:-3", "rate:abc", "rate:", "ra
             "tension:1e400", "schedule:configs/policies/open_loop_v1.yaml", "schedule:no_such.yaml",
             "open-loop-optimized", "npc", "npc:configs/policies/npc_v1.yaml", "ppo:agents/pretrained/select_v1",
             "ppo:no/such/run", "select:agents/pretrained/ppo_rate_lumped", "select:no/such/run", "bogus", "", " "]
+#: cheap names that fly
+FLYING = ["passive", "rate:5", "tension:2000", "open-loop-optimized", "schedule:configs/policies/open_loop_v1.yaml"]
 numbers = st.one_of(st.integers(-3, 250).map(str), st.sampled_from(["0", "1e23", str(10**23), "1000000000", "2.5", "",
                                                                      "x", "-0", "201", "100000"]))
 floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.sampled_from(["0", "-1", "1e-9", "x",
@@ -522,6 +524,10 @@ def test_fuzz_ceiling_arguments_long(capsys, no_flight, tmp_path, pairs):
 def test_fuzz_evaluate_arguments_long(capsys, tmp_path, case):
     """The same, flying what passes (a few short episodes): a table, JSON or files, or exit 2."""
     policies, pairs = case.draw(_eval_argv(tmp_path))
+    if case.draw(st.booleans()):  # half the examples with names that fly, so that most of those fly
+        policies = case.draw(st.lists(st.sampled_from(FLYING), min_size=1, max_size=2, unique=True))
+        pairs = [(f, v) for f, v in pairs if f in ("--workers", "--per-episode", "--json", "--out", "--no-progress",
+                                                   "--model", "--sensor-noise")]
     pairs = [(f, v) for f, v in pairs if f not in ("--episodes", "--dispersions", "--ctrl-dt")]
     pairs += [("--episodes", case.draw(st.sampled_from(["1", "2", "3"]))), ("--dispersions", "none"),
               ("--ctrl-dt", case.draw(st.sampled_from(["1", "2", "0", "-1", "nan", "x", "1e-9"])))]
