@@ -56,3 +56,32 @@ def code(name: str | None) -> int:
     if name not in NAMES:
         raise ValueError(f"outcome {name!r} is not one of {', '.join(map(repr, NAMES[1:]))} (or 'max_time')")
     return NAMES.index(name)
+
+
+#: ``info["limits_crossed"]`` at an episode's end names, in this order, what kept the episode from
+#: ending *within limits* (captured into the target band with zero constraint cost; the evaluation's
+#: ``within_limits``): an empty tuple exactly when it did. Each name is independent of the others:
+#:
+#: - ``"tension"``: at some control step the tension the limits read (``mission.tension_check``: v1
+#:   the control step's peak, v0 its end) was above the working limit
+#:   (``mission.tension_limit_fraction`` x the breaking strength): ``info["cost_tension"] > 0``;
+#: - ``"temperature"``: at some control step the hottest tether temperature was above the working
+#:   limit (``mission.temperature_limit_K``): ``info["cost_temperature"] > 0``;
+#: - ``"slack"``: at some control step the smallest tension was at or below
+#:   ``mission.slack_tension_N``: ``info["cost_slack"] > 0``;
+#: - ``"snapped"``: the episode ended ``tether_snapped`` (above the breaking strength, with
+#:   ``enforce_limits``; without it a tension above the strength shows as ``"tension"`` only);
+#: - ``"melted"``: the episode ended ``tether_melted`` (likewise, above the melting point);
+#: - ``"not_captured"``: the episode did not end a success (``info["success"]`` False: escaped,
+#:   captured with the apoapsis outside the target band or the sphere of influence, an impact, a
+#:   numerical failure, snapped, melted or the time limit).
+LIMIT_NAMES = ("tension", "temperature", "slack", "snapped", "melted", "not_captured")
+
+
+def limits_crossed(tension: bool, temperature: bool, slack: bool, outcome: int, success: bool) -> tuple:
+    """The :data:`LIMIT_NAMES` an episode crossed: whether any of its control steps was above the
+    working tension or temperature limit or slack (a constraint cost), its outcome code and whether
+    it ended a success."""
+    flags = (bool(tension), bool(temperature), bool(slack), outcome == SNAPPED, outcome == MELTED,
+             not success)
+    return tuple(name for name, on in zip(LIMIT_NAMES, flags, strict=True) if on)

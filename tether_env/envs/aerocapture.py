@@ -15,8 +15,9 @@ from tether_env.physics.registry import make_model
 #: fixed evaluation seeds: report results on these. Training must use seeds below
 #: :data:`EVAL_SEED_BASE` (e.g. SB3's ``make_vec_env(seed=s)`` with ``s + n_envs < EVAL_SEED_BASE``).
 EVAL_SEED_BASE = 1_000_000_000
-#: get_state()'s format (1: the measurement row gained the control step's tension peak)
-SNAPSHOT_VERSION = 1
+#: get_state()'s format (1: the measurement row gained the control step's tension peak; 2: the lane
+#: carries the limits its episode has crossed, ``crossed``)
+SNAPSHOT_VERSION = 2
 EVAL_SEEDS = tuple(range(EVAL_SEED_BASE, EVAL_SEED_BASE + 100))
 
 
@@ -203,7 +204,13 @@ class TetherAerocaptureEnv(gym.Env):
     unbound), ``periapsis_m``, ``specific_energy_J_kg``, ``cm_altitude_m``, ``probe_altitude_m``,
     ``tension_max_N`` (at the step's end), ``tension_peak_N`` (the step's peak: what the limits
     see), ``tension_reel_N``, ``deployed_length_m``, ``reel_speed_m_s``, ``temperature_max_K``
-    (None without the thermal model). At reset: ``dispersion`` (the drawn values), ``scenario``
+    (None without the thermal model). At the episode's end (terminated or truncated):
+    ``limits_crossed``, a tuple of names from :data:`tether_env.outcomes.LIMIT_NAMES`, in that order,
+    of what kept the episode from ending within limits: ``"tension"`` / ``"temperature"`` /
+    ``"slack"`` (some control step above the working tension or temperature limit, or slack: a
+    nonzero ``cost_<term>``), ``"snapped"`` / ``"melted"`` (the outcome) and ``"not_captured"``
+    (``success`` False); empty exactly when the episode captured into the target band with zero
+    constraint cost (the evaluation's ``within_limits``). At reset: ``dispersion`` (the drawn values), ``scenario``
     and the read-outs. :meth:`measurements` gives the SI measurements keyed as
     :data:`tether_env.policies.MEASUREMENTS`.
 
@@ -232,6 +239,11 @@ class TetherAerocaptureEnv(gym.Env):
       episode, on what a policy reads (the observation and :meth:`measurements`); the reward, the
       costs, the limits, the termination and ``info``'s read-outs stay the truth
       (:mod:`tether_env.envs.sensors`).
+    - ``sensor_bias`` (None: no biases): ``"flight"`` (:data:`tether_env.envs.sensors.FLIGHT_BIASES`)
+      or a mapping of :data:`~tether_env.envs.sensors.BIAS_KEYS` to one-sigma: offsets drawn at each
+      reset and held for the episode (navigation energy and position, the load cell's offset and
+      scale factor, the thermometer's offset), beside the white noise and, like it, only on what a
+      policy reads; from their own generator, so a seed's white noise is the same with or without them.
 
     Invalid values raise ``ValueError`` (:class:`~tether_env.scenario.ScenarioError` for the
     scenario), unknown keywords ``TypeError``. ``reset(options={"overrides": {...}})`` applies
@@ -255,7 +267,8 @@ class TetherAerocaptureEnv(gym.Env):
       costs, dispersions, native vector environment, state snapshots, rendering) on
       ``control_benchmark``; kept working as it was (its numbers moved with the drag-area default;
       ``mission.tension_check: control_step``, its limits read at the control steps' ends as
-      always; snapshots are format version 1 since the measurement row gained the peak).
+      always; snapshots are format version 1 since the measurement row gained the peak, 2 since the
+      lane carries the limits crossed).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
@@ -264,12 +277,12 @@ class TetherAerocaptureEnv(gym.Env):
                  dispersions: str = "none", observation: str = "measured", render_mode: str | None = None,
                  model: str = "lumped", overrides: dict | None = None, enforce_limits: bool = True,
                  shaping_gamma: float = 1.0, reward_weights: dict | None = None, sensor_noise=None,
-                 sensor_noise_level: float = 1.0):
+                 sensor_noise_level: float = 1.0, sensor_bias=None):
         self.cfg = build_config(scenario=scenario, model=model, action_mode=action_mode, ctrl_dt_s=ctrl_dt_s,
                                 dispersions=dispersions, observation=observation, overrides=overrides,
                                 enforce_limits=enforce_limits, shaping_gamma=shaping_gamma,
                                 reward_weights=reward_weights, render_mode=render_mode, sensor_noise=sensor_noise,
-                                sensor_noise_level=sensor_noise_level)
+                                sensor_noise_level=sensor_noise_level, sensor_bias=sensor_bias)
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.cfg.obs_dim,), np.float32)
@@ -349,7 +362,8 @@ class TetherAerocaptureEnv(gym.Env):
             raise ValueError("set_state: not a snapshot from get_state()")
         if state["version"] != SNAPSHOT_VERSION:
             raise ValueError(f"set_state: a snapshot of format version {state['version']!r}, this environment "
-                             f"reads version {SNAPSHOT_VERSION} (1: the measurement row holds the tension peak)")
+                             f"reads version {SNAPSHOT_VERSION} (2: the lane carries the limits crossed so far; "
+                             "take the snapshot again)")
         need = ("model_kind", "scenario", "y", "cmd", "lane", "dispersion", "last_info", "rng")
         missing = [k for k in need if k not in state]
         if missing:
@@ -433,7 +447,7 @@ class TetherAerocaptureEnv(gym.Env):
         for name in _LANE_FIELDS:
             getattr(b, name)[0] = copy.deepcopy(lane[name])
         b.dispersion[0] = dict(state["dispersion"])
-        if b.sensors is not None:
+        if sensing is not None:
             b.set_sensing(0, sensing)
         self._last_info = copy.deepcopy(state["last_info"])
         self.np_random.bit_generator.state = copy.deepcopy(rng_state)
@@ -470,7 +484,7 @@ class TetherAerocaptureEnv(gym.Env):
 
 #: per-lane book-keeping arrays of a Batch that a snapshot carries
 _LANE_FIELDS = ("M", "k", "passed", "t_exit", "done", "outcome", "phi", "obs", "command", "r_start", "eps0",
-                "eps_goal", "eps_scale", "t_ref", "zscores")
+                "eps_goal", "eps_scale", "t_ref", "zscores", "crossed")
 #: those that are finite in a running episode (M holds an infinite apoapsis on a hyperbola and a NaN
 #: temperature without the thermal model; t_exit is NaN until the exit)
 _FINITE_LANE_FIELDS = ("phi", "obs", "command", "r_start", "eps0", "eps_goal", "eps_scale", "t_ref", "zscores")

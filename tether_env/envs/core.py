@@ -28,7 +28,7 @@ from gymnasium.error import ResetNeeded
 from tether_env import dispersions as disp
 from tether_env import outcomes
 from tether_env.envs import kernels as K
-from tether_env.envs.sensors import SensorModel
+from tether_env.envs.sensors import BiasModel, SensorModel, episode_bias_rng, resolve_bias
 from tether_env.envs.sensors import resolve as resolve_sensors
 from tether_env.physics import deployer as dep
 from tether_env.physics import registry
@@ -166,6 +166,8 @@ class EnvConfig:
     limits: EpisodeLimits | None = None
     #: the sensor noise on what a policy reads (tether_env.envs.sensors); None: exact measurements
     sensors: SensorModel | None = None
+    #: the per-episode sensor biases (tether_env.envs.sensors); None: none
+    sensor_bias: BiasModel | None = None
 
     @property
     def obs_dim(self) -> int:
@@ -230,9 +232,10 @@ def build_config(scenario="control_benchmark", model: str = "lumped", action_mod
                  ctrl_dt_s: float | None = None, dispersions: str = "none", observation: str = "measured",
                  overrides: dict | None = None, enforce_limits: bool = True, shaping_gamma: float = 1.0,
                  reward_weights: dict | None = None, render_mode: str | None = None, sensor_noise=None,
-                 sensor_noise_level: float = 1.0) -> EnvConfig:
+                 sensor_noise_level: float = 1.0, sensor_bias=None) -> EnvConfig:
     """Validate the environment's arguments; ValueError (ScenarioError for the scenario) if invalid."""
     sensors = resolve_sensors(sensor_noise, sensor_noise_level)
+    bias = resolve_bias(sensor_bias)
     model = _choice("model", model, MODEL_KINDS)
     action_mode = _choice("action_mode", action_mode, ACTION_MODES)
     dispersions = _choice("dispersions", dispersions, tuple(disp.names()))
@@ -284,7 +287,7 @@ def build_config(scenario="control_benchmark", model: str = "lumped", action_mod
         tension_limit_N=lim.tension_limit_N, melting_K=lim.melting_K, temperature_limit_K=lim.temperature_limit_K,
         slack_N=lim.slack_N, soi_m=lim.soi_m, target_apoapsis_m=lim.target_apoapsis_m,
         apoapsis_band_m=lim.apoapsis_band_m, command_range=lim.command_range, scales=lim.scales,
-        obs_names=tuple(names), limits=lim, sensors=sensors)
+        obs_names=tuple(names), limits=lim, sensors=sensors, sensor_bias=bias)
 
 
 def _build_initial(scn: Scenario) -> None:
@@ -405,9 +408,11 @@ class Batch:
         self.Y = np.zeros((n, ns))
         self.M = np.zeros((n, K.N_MEAS))
         #: what a policy reads (the observation, measurements()): the rows M with the sensor noise
-        #: (tether_env.envs.sensors); M itself, the same array, when cfg.sensors is None
+        #: and biases (tether_env.envs.sensors); M itself, the same array, without either
         self.sensors = cfg.sensors
-        self.S = self.M if self.sensors is None else np.zeros((n, K.N_MEAS))
+        self.bias = cfg.sensor_bias
+        self._sensed = self.sensors is not None or self.bias is not None
+        self.S = self.M if not self._sensed else np.zeros((n, K.N_MEAS))
         # per lane, the sensor noise: the episode's own generator, the noise row of the step it last
         # drew for (SensorModel.draw) and that step (-1: none yet); the rows are drawn as the
         # episode reaches them, so nothing is held for the steps not yet flown
@@ -415,6 +420,20 @@ class Batch:
         self._noise_rng: list = [None] * n
         self._noise_row = np.zeros((n, n_noise))
         self._noise_k = np.full(n, -1, dtype=np.int64)
+        # per lane, the episode's biases (BiasModel.draw: offsets, then the load cell's scale error),
+        # and the measurement columns the noise and the biases move together (_sense)
+        self._bias_row = np.zeros((n, 0 if self.bias is None else self.bias.columns.shape[0] + 1))
+        if self.bias is not None:
+            noise_cols = [] if self.sensors is None else [int(c) for c in self.sensors.columns]
+            gain = [K.M_TENSION_REEL] if self.bias.gain_sigma > 0.0 else []
+            cols = sorted(set(noise_cols) | {int(c) for c in self.bias.columns} | set(gain))
+            self._sense_cols = np.array(cols, dtype=np.int64)
+            self._noise_pos = np.array([cols.index(c) for c in noise_cols], dtype=np.int64)
+            self._bias_pos = np.array([cols.index(int(c)) for c in self.bias.columns], dtype=np.int64)
+            self._gain_pos = cols.index(K.M_TENSION_REEL) if gain else -1
+        #: per lane, whether some control step of the episode was above the working tension or
+        #: temperature limit or slack (COST_TERMS' order; info["limits_crossed"] at the end)
+        self.crossed = np.zeros((n, len(COST_TERMS)), dtype=bool)
         self._mu = np.zeros(n)  # per lane: the planet's mu (the sensed eccentricity)
         self._M_new = np.zeros((n, K.N_MEAS))
         self.k = np.zeros(n, dtype=np.int64)
@@ -476,7 +495,7 @@ class Batch:
     #: the model and the per-lane lists
     LANE_ARRAYS = ("Y", "M", "S", "_mu", "k", "passed", "t_exit", "done", "outcome", "phi", "obs", "command", "cmds", "r_start",
                    "eps0", "eps_goal", "eps_scale", "t_ref", "zscores", "_lane_prm", "_lane_obs_scale", "_custom",
-                   "cmd_lo", "cmd_hi", "_noise_row", "_noise_k")
+                   "cmd_lo", "cmd_hi", "_noise_row", "_noise_k", "_bias_row", "crossed")
 
     def copy_lane(self, src: int, dst: int) -> None:
         """Make lane ``dst`` a copy of lane ``src``'s episode as it stands: the state, the
@@ -601,6 +620,7 @@ class Batch:
         self.done[i] = False
         self.outcome[i] = K.RUNNING
         self.command[i] = 0.0
+        self.crossed[i] = False
         self._measure_one(i, self.M)
         r_p = scn.approach.semi_major_axis_m * (1.0 - scn.approach.eccentricity)
         mu = model.mu
@@ -617,9 +637,13 @@ class Batch:
                                   self._prm[K.P_W_SHAPING], lim.target_apoapsis_m is not None)
         K.observe_row(self.obs[i], self.M[i], 0.0, self.t_ref[i], self.zscores[i], self._obs_cols, self._obs_off,
                       self._lane_obs_scale[i], OBS_BOUND)
-        if self.sensors is not None:  # the episode's noise, from its own generator (seeded by the episode's)
-            self._noise_rng[i] = np.random.default_rng(int(rng.integers(2**63)))
-            self._noise_k[i] = -1
+        if self._sensed:  # the episode's noise and biases, from their own generators (seeded by the episode's)
+            sense_seed = int(rng.integers(2**63))
+            if self.sensors is not None:
+                self._noise_rng[i] = np.random.default_rng(sense_seed)
+                self._noise_k[i] = -1
+            if self.bias is not None:
+                self._bias_row[i] = self.bias.draw(episode_bias_rng(sense_seed))
             self._sense(np.array([i], dtype=np.int64))
         info = {"outcome": None, "t_s": 0.0, "dispersion": dict(self.dispersion[i]), "scenario": scn.name}
         info.update(self._readouts(self.M[i]))
@@ -718,8 +742,9 @@ class Batch:
                                   else (self._prm, self._obs_scale))
                     self._post_call(idx[pos], ok[pos], prm, scale, out, pos)
         self._sense(idx)
+        self.crossed[idx] |= out["costs"].T > 0.0
         out.update(obs=self.obs[idx], outcome=self.outcome[idx], t_s=self.k[idx] * self.cfg.ctrl_dt_s,
-                   command=self.command[idx], action_clipped=clipped, M=self.M[idx])
+                   command=self.command[idx], action_clipped=clipped, M=self.M[idx], crossed=self.crossed[idx])
         for j, name in enumerate(REWARD_TERMS):
             out["reward_" + name] = out["terms"][j]
         for j, name in enumerate(COST_TERMS):
@@ -748,19 +773,26 @@ class Batch:
 
     def sensing(self, i: int) -> dict | None:
         """Lane ``i``'s sensor state (a copy): the sensor model ``"sensors"``
-        (:meth:`SensorModel.to_dict`), the sensed row ``"S"``, the noise row ``"row"`` of step
-        ``"k"`` and the state of the episode's noise generator ``"rng"``; None without sensor noise.
-        For snapshots (:meth:`check_sensing` checks one, :meth:`set_sensing` restores it)."""
-        if self.sensors is None:
+        (:meth:`SensorModel.to_dict`, None without noise), the sensed row ``"S"``, the noise row
+        ``"row"`` of step ``"k"``, the state of the episode's noise generator ``"rng"`` and, with
+        sensor biases only, ``"bias"``: the bias model (:meth:`BiasModel.to_dict`) and the episode's
+        biases; None without sensor noise or biases. For snapshots (:meth:`check_sensing` checks one,
+        :meth:`set_sensing` restores it)."""
+        if not self._sensed:
             return None
         rng = self._noise_rng[i]
-        return {"sensors": self.sensors.to_dict(), "S": self.S[i].copy(), "row": self._noise_row[i].copy(),
-                "k": int(self._noise_k[i]), "rng": None if rng is None else copy.deepcopy(rng.bit_generator.state)}
+        out = {"sensors": None if self.sensors is None else self.sensors.to_dict(), "S": self.S[i].copy(),
+               "row": self._noise_row[i].copy(), "k": int(self._noise_k[i]),
+               "rng": None if rng is None else copy.deepcopy(rng.bit_generator.state)}
+        if self.bias is not None:
+            out["bias"] = {"model": self.bias.to_dict(), "row": self._bias_row[i].copy()}
+        return out
 
     def check_sensing(self, state, k: int) -> None:
         """ValueError naming what does not fit if ``state`` is not a :meth:`sensing` state of this
         batch's sensor model for an episode at control step ``k`` (None: no sensor noise)."""
         mine = None if self.sensors is None else self.sensors.to_dict()
+        mine_bias = None if self.bias is None else self.bias.to_dict()
         if state is not None and not isinstance(state, dict):
             raise ValueError(f"set_state: 'sensing' is a {type(state).__name__}, expected None or the dict of "
                              "get_state()")
@@ -768,8 +800,14 @@ class Batch:
             raise ValueError("set_state: 'sensing' holds its episode's noise as a table, the format before the "
                              "noise was drawn per step; take the snapshot again")
         theirs = None if state is None else state.get("sensors")
-        if state is None or mine is None:
-            if state is not None or mine is not None:
+        bias_state = None if state is None else state.get("bias")
+        theirs_bias = bias_state.get("model") if isinstance(bias_state, dict) else bias_state
+        if theirs_bias != mine_bias:
+            raise ValueError(f"set_state: the snapshot's sensor biases are {_bias_text(theirs_bias)}, this "
+                             f"environment's are {_bias_text(mine_bias)}; a snapshot continues only in an "
+                             "environment with the same sensor_bias")
+        if state is None or not self._sensed:
+            if state is not None or self._sensed:
                 raise ValueError(f"set_state: the snapshot's sensor noise is {_sensors_text(theirs)}, this "
                                  f"environment's is {_sensors_text(mine)}; a snapshot continues only in an "
                                  "environment with the same sensor_noise and sensor_noise_level")
@@ -791,7 +829,19 @@ class Batch:
         if isinstance(nk, bool) or not isinstance(nk, (int, np.integer)) or not -1 <= nk <= k:
             raise ValueError(f"set_state: 'sensing['k']' is {nk!r}, expected an integer in -1..{k} (the step of "
                              "the snapshot's noise row, at most the episode's step)")
+        if self.bias is not None:
+            row = bias_state.get("row") if isinstance(bias_state, dict) else None
+            ref = self._bias_row[0]
+            if not isinstance(row, np.ndarray) or row.shape != ref.shape or row.dtype.kind != "f" \
+                    or not np.all(np.isfinite(row)):
+                raise ValueError(f"set_state: 'sensing['bias']['row']' (the episode's biases) is not a finite float "
+                                 f"array of shape {ref.shape}")
         rng = state["rng"]
+        if self.sensors is None:  # biases only: no noise generator
+            if rng is not None:
+                raise ValueError("set_state: 'sensing['rng']' is a noise generator's state, this environment has "
+                                 "no sensor noise")
+            return
         if not isinstance(rng, dict) or rng.get("bit_generator") != "PCG64":
             raise ValueError("set_state: 'sensing['rng']' is not the state of a PCG64 generator (the episode's "
                              "noise generator)")
@@ -805,32 +855,49 @@ class Batch:
         self.S[i] = state["S"]
         self._noise_row[i] = state["row"]
         self._noise_k[i] = int(state["k"])
+        if self.bias is not None:
+            self._bias_row[i] = state["bias"]["row"]
+        if state["rng"] is None:
+            self._noise_rng[i] = None
+            return
         bitgen = np.random.PCG64()
         bitgen.state = copy.deepcopy(state["rng"])
         self._noise_rng[i] = np.random.Generator(bitgen)
 
     def _sense(self, idx) -> None:
         """The sensed rows ``S`` and the observation of lanes ``idx`` at their current step, with
-        each lane's episode noise (nothing without sensor noise: ``S`` is ``M``, and post_lanes has
-        written the observation)."""
-        if self.sensors is None or len(idx) == 0:
+        each lane's episode noise and biases (nothing without either: ``S`` is ``M``, and post_lanes
+        has written the observation)."""
+        if not self._sensed or len(idx) == 0:
             return
         idx = np.asarray(idx, dtype=np.int64)
-        for i in idx:  # a row per step as the episode reaches it (its last step's row past the episode's end)
-            k = min(int(self.k[i]), self.limits[i].max_steps)
-            if k < self._noise_k[i]:
-                raise RuntimeError(f"lane {i}: its step {k} is behind its sensor noise (step {self._noise_k[i]}); "
-                                   "restore an episode with set_state or Batch.copy_lane, which carry the noise")
-            while self._noise_k[i] < k:
-                self._noise_row[i] = self.sensors.draw(self._noise_rng[i])
-                self._noise_k[i] += 1
-        K.sense_lanes(self.S, self.M, idx, self._noise_row[idx], self.sensors.columns, self._mu)
+        if self.sensors is not None:
+            for i in idx:  # a row per step as the episode reaches it (its last step's row past the episode's end)
+                k = min(int(self.k[i]), self.limits[i].max_steps)
+                if k < self._noise_k[i]:
+                    raise RuntimeError(f"lane {i}: its step {k} is behind its sensor noise (step {self._noise_k[i]}); "
+                                       "restore an episode with set_state or Batch.copy_lane, which carry the noise")
+                while self._noise_k[i] < k:
+                    self._noise_row[i] = self.sensors.draw(self._noise_rng[i])
+                    self._noise_k[i] += 1
+        if self.bias is None and self.sensors is not None:
+            K.sense_lanes(self.S, self.M, idx, self._noise_row[idx], self.sensors.columns, self._mu)
+        elif self.bias is not None:  # one offset per column: noise, bias, load-cell scale error x tension
+            off = np.zeros((len(idx), self._sense_cols.shape[0]))
+            if self.sensors is not None:
+                off[:, self._noise_pos] = self._noise_row[idx]
+            off[:, self._bias_pos] += self._bias_row[idx, :-1]
+            if self._gain_pos >= 0:
+                off[:, self._gain_pos] += self._bias_row[idx, -1] * self.M[idx, K.M_TENSION_REEL]
+            K.sense_lanes(self.S, self.M, idx, off, self._sense_cols, self._mu)
         S, M = self.S[idx], self.M[idx]
         bad = ~np.isfinite(S) & np.isfinite(M)
         if bad.any():  # a sigma a float can hold, whose noise still overflows a sensed value
             j, c = np.argwhere(bad)[0]
-            raise ValueError(f"sensor_noise: the noise of {_sensors_text(self.sensors.to_dict())} made lane "
-                             f"{idx[j]}'s sensed {_column_name(int(c))} {S[j, c]!r} (its true value "
+            what = "sensor_noise" if self.bias is None else "sensor_noise and sensor_bias"
+            raise ValueError(f"{what}: the noise of {_sensors_text(None if self.sensors is None else self.sensors.to_dict())}"
+                             f"{'' if self.bias is None else ' and the biases ' + _bias_text(self.bias.to_dict())} made "
+                             f"lane {idx[j]}'s sensed {_column_name(int(c))} {S[j, c]!r} (its true value "
                              f"{M[j, c]:g}); use smaller sigmas")
         K.observe_lanes(self.obs, self.S, idx, self.k, float(self.cfg.ctrl_dt_s), self.t_ref, self.zscores,
                         self._obs_cols, self._obs_off, self._lane_obs_scale, OBS_BOUND)
@@ -842,17 +909,37 @@ class Batch:
         return out
 
     def lane_info(self, res: dict, j: int) -> dict:
-        """The info dict of the j-th lane of a :meth:`step` result."""
-        info = {"outcome": OUTCOME_NAMES[int(res["outcome"][j])], "success": bool(res["success"][j]),
-                "t_s": float(res["t_s"][j]), "command": float(res["command"][j]),
-                "action_clipped": bool(res["action_clipped"][j])}
+        """The info dict of the j-th lane of a :meth:`step` result (at the episode's end with
+        ``limits_crossed``: :func:`tether_env.outcomes.limits_crossed`)."""
+        info: dict = {"outcome": OUTCOME_NAMES[int(res["outcome"][j])], "success": bool(res["success"][j]),
+                      "t_s": float(res["t_s"][j]), "command": float(res["command"][j]),
+                      "action_clipped": bool(res["action_clipped"][j])}
         for name in REWARD_TERMS:
             info["reward_" + name] = float(res["reward_" + name][j])
         info["cost"] = float(res["cost"][j])
         for name in COST_TERMS:
             info["cost_" + name] = float(res["cost_" + name][j])
         info.update(self._readouts(res["M"][j]))
+        if res["terminated"][j] or res["truncated"][j]:
+            info["limits_crossed"] = step_limits_crossed(res, j)
         return info
+
+
+def step_limits_crossed(res: dict, j: int) -> tuple:
+    """``info["limits_crossed"]`` of the j-th lane of a :meth:`Batch.step` result that ended its
+    episode (:data:`tether_env.outcomes.LIMIT_NAMES`)."""
+    tension, temperature, slack = (bool(x) for x in res["crossed"][j])
+    return outcomes.limits_crossed(tension, temperature, slack, int(res["outcome"][j]), bool(res["success"][j]))
+
+
+def _bias_text(d: dict | None) -> str:
+    """A bias model's JSON form (:meth:`BiasModel.to_dict`) for a message."""
+    if d is None:
+        return "none (sensor_bias=None)"
+    if not isinstance(d, dict):
+        return repr(d)
+    sig = ", ".join(f"{k}={v:g}" for k, v in d.get("sigmas", {}).items())
+    return f"{d.get('name')!r} ({sig})"
 
 
 def _sensors_text(d: dict | None) -> str:

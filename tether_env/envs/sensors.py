@@ -29,6 +29,17 @@ What is noised, per measurement key (SI):
 navigation positions 100 m, radial velocity 5 cm/s, a load cell 10 N (~0.4 % of the 2.6 kN the
 tether carries at 150 s), a temperature reading 2 K. White noise is the sensors' best case
 (no bias, no drift, no correlation between steps): a policy that fails with it fails in flight too.
+
+Per-episode biases (``sensor_bias=``, off by default): offsets drawn once at the reset and held for
+the whole episode, beside the white noise (:data:`FLIGHT_BIASES`, :func:`resolve_bias`). A
+navigation bias of ``cm_radius_m`` moves ``cm_altitude_m`` with it and one of
+``specific_energy_J_kg`` re-derives ``eccentricity`` from the biased energy, exactly as the noise
+does (the sensed row is the truth plus the noise plus the bias through
+:func:`tether_env.envs.kernels.sense_lanes`); the load cell has an offset and a scale-factor error,
+``tension_reel_N`` read as ``(1 + s) T + b``; the thermometer an offset. The biases come from their
+own generator, seeded from the same per-episode seed as the noise's generator on another stream
+(:data:`BIAS_STREAM`), so the white noise of a seed is the same with and without them; without
+noise, the episode's seed is drawn from the environment's generator as the noise's is.
 """
 
 from __future__ import annotations
@@ -131,3 +142,109 @@ def resolve(sensor_noise, level=1.0) -> SensorModel | None:
     cols = np.array([NOISE_COLUMNS[k] for k in sigmas], dtype=np.int64)
     return SensorModel(name=name, level=level, sigmas=sigmas, columns=cols,
                        scale=np.array(list(sigmas.values()), dtype=np.float64))
+
+
+#: the flight-like one-sigmas of the per-episode biases, SI (the load cell's scale factor: a fraction)
+FLIGHT_BIASES = {
+    # navigation's orbital energy: DSN-class approach orbit determination knows the velocity to
+    # ~1 cm/s, and v dv at ~4.7 km/s is ~50 J/kg. An energy error of the orbit estimate is held
+    # along a Keplerian arc (energy is a constant of the motion), so a bias, not only noise
+    "specific_energy_J_kg": 50.0,
+    # navigation's position: a few hundred metres of radial knowledge at the last orbit-
+    # determination update before the pass, propagated on board through it
+    "cm_radius_m": 250.0,
+    # the probe's own navigation, the same class of knowledge as the orbiter's
+    "probe_altitude_m": 250.0,
+    # a strain-gauge load cell's zero offset, 0.5 % of a full scale of the ~8.5 kN breaking strength
+    "tension_reel_N": 40.0,
+    # its scale factor (sensitivity) error: 0.5 %, a calibrated strain-gauge cell over a flight's
+    # temperature range
+    "tension_reel_scale": 0.005,
+    # the temperature sensor's offset: a few K (a class-1 thermocouple's tolerance is 1.5 K or
+    # 0.4 % of the reading, a calibrated pyrometer's a few K at 1000-1500 K)
+    "temperature_max_K": 3.0,
+}
+
+#: the keys a bias model may give a sigma: each noisable measurement's offset (SI), and the load
+#: cell's scale factor error ``tension_reel_scale`` (a fraction of the reading)
+BIAS_KEYS = (*NOISE_COLUMNS, "tension_reel_scale")
+
+#: the named bias models
+NAMED_BIASES = {"flight": FLIGHT_BIASES}
+
+#: the spawn key of the biases' generator, ``SeedSequence(seed, spawn_key=(BIAS_STREAM,))``, beside
+#: the noise's ``default_rng(seed)`` of the same per-episode seed: independent streams
+BIAS_STREAM = 1
+
+#: the largest sigma of the load cell's scale factor error: MAX_DEVIATE of them keep ``1 + s`` > 0
+#: (the load cell never reads a tension with the wrong sign)
+MAX_SCALE_SIGMA = 1.0 / MAX_DEVIATE
+
+
+@dataclass(frozen=True)
+class BiasModel:
+    """Resolved per-episode sensor biases: the one-sigma of each biased measurement column's offset
+    and of the load cell's scale factor error."""
+
+    name: str  # "flight" or "custom"
+    sigmas: dict  # key -> one-sigma (SI; tension_reel_scale a fraction), keys with a zero sigma left out
+    columns: np.ndarray  # int64, the measurement columns of the offsets, in the order of ``sigmas``
+    scale: np.ndarray  # float64, their sigmas
+    gain_sigma: float  # the load cell's scale factor error's one-sigma (0: none)
+
+    def draw(self, rng: np.random.Generator) -> np.ndarray:
+        """An episode's biases, shape ``(len(columns) + 1,)``: the offsets (SI) at ``columns``, then
+        the load cell's scale factor error ``s`` (its reading is ``(1 + s) T`` plus its offset)."""
+        z = rng.standard_normal(self.columns.shape[0] + 1)
+        out = np.empty_like(z)
+        out[:-1] = z[:-1] * self.scale
+        out[-1] = z[-1] * self.gain_sigma
+        return out
+
+    def to_dict(self) -> dict:
+        """The JSON form (recorded with results)."""
+        return {"name": self.name, "sigmas": dict(self.sigmas)}
+
+
+def episode_bias_rng(seed: int) -> np.random.Generator:
+    """The biases' generator of the episode whose noise generator is ``default_rng(seed)``."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(BIAS_STREAM,)))
+
+
+def resolve_bias(sensor_bias) -> BiasModel | None:
+    """The bias model of the environment argument ``sensor_bias`` (None or "none": no biases;
+    "flight": :data:`FLIGHT_BIASES`; or a mapping of :data:`BIAS_KEYS` to one-sigma). None when
+    nothing is biased (the environment is then exactly as without the argument). ValueError naming
+    the argument and the allowed values."""
+    if sensor_bias is None or (isinstance(sensor_bias, str) and sensor_bias == "none"):
+        return None
+    if isinstance(sensor_bias, str):
+        if sensor_bias not in NAMED_BIASES:
+            raise ValueError(f"sensor_bias: {sensor_bias!r} is not one of 'none', {', '.join(map(repr, NAMED_BIASES))} "
+                             "or a mapping of measurement key to one-sigma")
+        name, base = sensor_bias, dict(NAMED_BIASES[sensor_bias])
+    elif isinstance(sensor_bias, dict):
+        name, base = "custom", {}
+        for key, sig in sensor_bias.items():
+            if key not in BIAS_KEYS:
+                raise ValueError(f"sensor_bias: unknown key {key!r}; allowed: {', '.join(BIAS_KEYS)}")
+            what = "a one-sigma fraction of the reading" if key == "tension_reel_scale" else "a one-sigma, SI"
+            base[key] = _nonnegative(f"sensor_bias[{key!r}]", sig, what)
+    else:
+        raise ValueError(f"sensor_bias: {sensor_bias!r} is not None, 'none', 'flight' or a mapping of "
+                         "measurement key to one-sigma")
+    sigmas = {k: s for k, s in base.items() if s > 0.0}
+    gain = sigmas.get("tension_reel_scale", 0.0)
+    if gain > MAX_SCALE_SIGMA:
+        raise ValueError(f"sensor_bias['tension_reel_scale']: {gain:g} is too large; expected a sigma in "
+                         f"[0, {MAX_SCALE_SIGMA:.4g}] (so that {MAX_DEVIATE:g} sigma keep the load cell's sign)")
+    huge = [k for k, s in sigmas.items() if k != "tension_reel_scale" and not math.isfinite(s * MAX_DEVIATE)]
+    if huge:
+        raise ValueError(f"sensor_bias[{huge[0]!r}]: {sigmas[huge[0]]:g} is too large: its bias (up to "
+                         f"{MAX_DEVIATE:g} sigma) overflows a float; expected a sigma in [0, {_MAX_SIGMA:g}]")
+    if not sigmas:
+        return None
+    offsets = {k: s for k, s in sigmas.items() if k != "tension_reel_scale"}
+    cols = np.array([NOISE_COLUMNS[k] for k in offsets], dtype=np.int64)
+    return BiasModel(name=name, sigmas=sigmas, columns=cols, scale=np.array(list(offsets.values()), dtype=np.float64),
+                     gain_sigma=float(gain))

@@ -27,7 +27,16 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from tether_env.envs.aerocapture import check_action, eval_index
-from tether_env.envs.core import COST_TERMS, INFO_READOUTS, OBS_BOUND, OUTCOME_NAMES, REWARD_TERMS, Batch, build_config
+from tether_env.envs.core import (
+    COST_TERMS,
+    INFO_READOUTS,
+    OBS_BOUND,
+    OUTCOME_NAMES,
+    REWARD_TERMS,
+    Batch,
+    build_config,
+    step_limits_crossed,
+)
 from tether_env.envs.kernels import M_TEMPERATURE_MAX
 
 
@@ -42,7 +51,8 @@ class TetherAerocaptureVectorEnv(VectorEnv):
 
     Infos are Gymnasium's vector infos: a dict of arrays over lanes, each key ``k`` with its boolean
     mask ``"_k"`` of the lanes that report it (stepped lanes report the step keys, reset lanes the
-    reset keys).
+    reset keys, and the lanes whose episode ended at the step ``limits_crossed``; with
+    ``AutoresetMode.SAME_STEP`` in ``final_info``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -204,6 +214,14 @@ class TetherAerocaptureVectorEnv(VectorEnv):
             put("temperature_max_K", [None] * len(idx), object)
         else:
             put("temperature_max_K", [float(x) if th else None for x, th in zip(temp, thermal, strict=True)], object)
+        ended = np.flatnonzero(res["terminated"] | res["truncated"])
+        if ended.size:  # the lanes whose episode ended report the limits it crossed (masked to them)
+            crossed = np.full(n, None, dtype=object)
+            for j in ended:
+                crossed[idx[j]] = step_limits_crossed(res, int(j))
+            infos["limits_crossed"] = crossed
+            infos["_limits_crossed"] = np.zeros(n, dtype=bool)
+            infos["_limits_crossed"][idx[ended]] = True
         for j, i in enumerate(idx):
             self._last_infos[i] = {"outcome": OUTCOME_NAMES[int(res["outcome"][j])]}
         return infos
