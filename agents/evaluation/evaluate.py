@@ -795,7 +795,8 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark_v1", disper
     ``per_episode``: fly every policy one episode at a time in the process pool, the batchable ones
     too (module docstring; the rows are the same either way, but for ``wall_s``).
     ``sensor_noise``, ``sensor_noise_level``: the environment's (:mod:`tether_env.envs.sensors`;
-    None: exact measurements), recorded in the result's ``sensor_noise``.
+    None: exact measurements), recorded in the result's ``sensor_noise``. ``workers``: processes, at
+    most (and by default) the cores this process may use (the result's ``workers``: those used).
 
     Every argument (the ceiling files included) is checked before the first episode (ValueError).
     ``progress``: a progress bar over the episodes on stderr. ``keep``: an earlier, interrupted run
@@ -834,7 +835,7 @@ def evaluate(policies: list[str], scenario: str = "control_benchmark_v1", disper
     sensors = None if sensor_model is None else (sensor_noise, float(sensor_noise_level))
     seeds = eval_seeds(episodes)
     ceilings = _ceilings(ceiling, held_ceiling, scenario, dispersions, model, seeds)
-    workers = workers or usable_cores()
+    workers = min(workers or usable_cores(), usable_cores())  # more processes would only share the cores
     n_rec = N_TRAJECTORIES if record else 0
     target = cfg.target_apoapsis_m
     target_km = None if target is None else target * 1e-3
