@@ -120,7 +120,8 @@ class TetherAerocaptureEnv(gym.Env):
     | 18 | orbiter_altitude | orbiter altitude | m | 0 | 100 km |
     | 19-27 | dispersion:<key> | z-score of each drawn dispersion (0 when not drawn), keys below | - | nominal | sigma |
 
-    The raw simulator state is in :meth:`get_state`.
+    The raw simulator state is in :meth:`get_state`. :class:`tether_env.envs.wrappers.MeasurementHistory`
+    appends the record of the measurements read so far (every 10 s to 450 s by default: 315 floats).
 
     ## Rewards
     ``reward = capture + failure + shaping + tension + temperature + slack``, each term in
