@@ -75,7 +75,6 @@ def test_agrees_with_within_limits_over_random_dumbbell_episodes():
     assert seen == {True, False}  # both verdicts were met
 
 
-@pytest.mark.slow
 def test_agrees_with_within_limits_on_lumped_episodes():
     env = gym.make("TetherAerocapture-v1", dispersions="nominal")
     for seed in range(3):
