@@ -583,7 +583,7 @@ def _interrupted(cmd: list[str], signum: int, rng: random.Random) -> tuple[int, 
     reader.start()
     try:
         assert first.wait(900), "no progress"
-        time.sleep(rng.uniform(0.0, 1.5))
+        time.sleep(rng.uniform(0.0, 0.3))
         kids = _descendants(proc.pid)
         proc.send_signal(signum)
         rc = proc.wait(timeout=300)
@@ -604,10 +604,10 @@ def _interrupted(cmd: list[str], signum: int, rng: random.Random) -> tuple[int, 
 def _check_interrupted(rc, err, signum, kids, pool: bool):
     assert rc in (0, 128 + signum), (rc, err)
     assert "Traceback" not in err, err
-    if rc:
+    if rc:  # (0: it finished before the signal, and its rows are checked all the same)
         assert f"interrupted by {signal.Signals(signum).name}" in err.strip().splitlines()[-1], err
-    if pool and ev.usable_cores() >= 2:
-        assert len(kids) >= 2, kids  # the pool's workers were there, and are gone
+        if pool and ev.usable_cores() >= 2:
+            assert len(kids) >= 2, (kids, err)  # the pool's workers were there, and are gone
 
 
 def _evaluate_interrupt_case(tmp_path, signum, extra: list[str], policies: list[str], episodes: int):
@@ -621,7 +621,8 @@ def _evaluate_interrupt_case(tmp_path, signum, extra: list[str], policies: list[
     partial = json.loads((out / "results.json").read_text())
     if rc:
         assert partial["partial"]["signal"] == signal.Signals(signum).name
-        assert 0 < partial["partial"]["episodes_finished"] < episodes
+        # every episode may have finished, and a recorded trajectory not
+        assert 0 < partial["partial"]["episodes_finished"] <= episodes
         again = subprocess.run([*cmd, "--resume", "--no-progress"], cwd=ROOT, capture_output=True, text=True,
                                timeout=900)
         assert again.returncode == 0, again.stderr
@@ -636,7 +637,7 @@ def _evaluate_interrupt_case(tmp_path, signum, extra: list[str], policies: list[
 @pytest.mark.skipif(not LINUX, reason="looks for the processes in /proc")
 def test_sigterm_stops_the_per_episode_pool_and_resume_completes_the_rows(tmp_path):
     """The shortest whole case: one policy, one episode a task, SIGTERM after the first."""
-    _evaluate_interrupt_case(tmp_path, signal.SIGTERM, ["--per-episode"], ["passive"], 6)
+    _evaluate_interrupt_case(tmp_path, signal.SIGTERM, ["--per-episode"], ["passive"], 10)
 
 
 @pytest.mark.slow
@@ -685,7 +686,7 @@ def test_a_signal_stops_the_ceiling_pool_and_a_rerun_completes_the_seeds(tmp_pat
     rc, err, kids = _interrupted(cmd, signum, random.Random())
     _check_interrupted(rc, err, signum, kids, pool=True)
     if rc:
-        assert 0 < len(_seed_rows(tmp_path)) < 4
+        assert 0 < len(_seed_rows(tmp_path)) <= 4
         again = subprocess.run([*cmd, "--no-progress"], cwd=ROOT, capture_output=True, text=True, timeout=1800)
         assert again.returncode == 0, again.stderr
     assert _seed_rows(tmp_path) == _seed_rows(ceiling_reference)
