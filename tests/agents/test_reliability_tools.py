@@ -106,6 +106,15 @@ def test_a_missing_run_directory_is_said_not_to_exist(spec):
             f(spec)
 
 
+@pytest.mark.parametrize("spec, says", [("ppo:no/such/run", "does not exist"),
+                                         ("ppo:agents/pretrained/select_v1", "select:agents/pretrained/select_v1")])
+def test_simulate_says_what_is_wrong_with_a_run_directory(capsys, spec, says):
+    from cli_helpers import run_cli
+
+    rc, _, err = run_cli(capsys, ["simulate", "control_benchmark_v1", "--policy", spec])
+    assert rc == 2 and says in err and "Traceback" not in err, err
+
+
 def test_the_constant_commands_of_simulate_are_evaluation_names_too():
     from tether_env.policies import ConstantRate, ConstantTension
 
