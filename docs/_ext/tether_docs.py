@@ -153,7 +153,7 @@ def env_page(env_id: str) -> str:
             continue
         body = conv(sections[head])
         if head == "Arguments":
-            body = body.replace('"TetherAerocapture-v0"', f'"{env_id}"')
+            body = body.replace('"TetherAerocapture-v1"', f'"{env_id}"')
             body += (f"\n\nThis id registers `model={kind!r}` and `scenario={scenario!r}`; keyword arguments "
                      f"given to `gymnasium.make` override them.")
         lines += [f"## {head}", "", body, ""]

@@ -1,4 +1,4 @@
-"""``TetherAerocapture-v0`` and ``TetherAerocaptureDumbbell-v0``: the single environment."""
+"""``TetherAerocapture-v1`` and ``TetherAerocaptureDumbbell-v1`` (and their ``-v0`` predecessors): the single environment."""
 
 from __future__ import annotations
 
@@ -69,8 +69,8 @@ class TetherAerocaptureEnv(gym.Env):
     Aerocapture Missions"; conventions in ``docs/physics.md``). A reel (deployer) on the
     orbiter pays the tether out or reels it in, which moves the probe's dip in depth and phase. The
     agent commands the reel once per control step and must end the pass in a bound orbit without
-    snapping, melting or slackening the tether. ``TetherAerocapture-v0`` flies the 3-D thermo-
-    elastic lumped-mass tether (``model.kind = lumped``), ``TetherAerocaptureDumbbell-v0`` the fast
+    snapping, melting or slackening the tether. ``TetherAerocapture-v1`` flies the 3-D thermo-
+    elastic lumped-mass tether (``model.kind = lumped``), ``TetherAerocaptureDumbbell-v1`` the fast
     2-D dumbbell; both step the same physics kernels as :func:`tether_env.simulate`.
 
     ## Action Space
@@ -223,13 +223,15 @@ class TetherAerocaptureEnv(gym.Env):
     stable-baselines3.
 
     ## Arguments
-    ``gymnasium.make("TetherAerocapture-v0", **kwargs)`` (``"tether_env:..."`` imports the package):
+    ``gymnasium.make("TetherAerocapture-v1", **kwargs)`` (``"tether_env:..."`` imports the package):
 
-    - ``scenario`` (``"control_benchmark"``): a name in ``configs/scenarios``, a path, or a
+    - ``scenario`` (the id's: ``"control_benchmark_v1"`` for ``-v1``, ``"control_benchmark"`` for
+      ``-v0`` and the class itself): a name in ``configs/scenarios``, a path, or a
       :class:`~tether_env.scenario.Scenario`.
     - ``action_mode`` (``"rate"``): ``"rate"`` or ``"tension"``.
     - ``ctrl_dt_s`` (None: ``run.output_dt_s``, 1 s in the benchmark): control step, s.
-    - ``dispersions`` (``"none"``): ``"none"`` or ``"nominal"``.
+    - ``dispersions`` (``"none"``): a set of :mod:`tether_env.dispersions`: ``"none"``, ``"nominal"``
+      (the benchmark's main tier), ``"gram"`` (Mars-GRAM density profiles) or ``"hard"``.
     - ``observation`` (``"measured"``): ``"measured"`` or ``"full"``.
     - ``render_mode`` (None): ``"rgb_array"`` (matplotlib, no display needed) or ``"human"``.
     - ``model`` (set by the id: ``"lumped"`` / ``"dumbbell"``; also ``"rigid"``).
