@@ -89,7 +89,7 @@ def test_every_study_says_its_question_command_answer_and_date():
 
 def test_the_package_habits():
     assert "MIT License" in (ROOT / "LICENSE").read_text()
-    assert 'license = { text = "MIT" }' in (ROOT / "pyproject.toml").read_text()
+    assert 'license = "MIT"' in (ROOT / "pyproject.toml").read_text()
     for pkg in ("tether_env", "agents"):
         assert (ROOT / pkg / "py.typed").is_file()
     changelog = (ROOT / "CHANGELOG.md").read_text()
