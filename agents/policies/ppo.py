@@ -143,6 +143,14 @@ class PPOPolicy(Policy):
     the 200 evaluation seeds of ``control_benchmark_v1`` / ``nominal`` the shipped agents' outcomes
     were all unchanged by it, their final eccentricities moved by 1e-9, at most 7e-7).
     ``deterministic=False`` samples through ``model.predict`` (and is not batchable).
+
+    A run of ``algo: RecurrentPPO`` (sb3-contrib, ``MlpLstmPolicy``) flies through ``model.predict``
+    with its LSTM state carried per lane and reset at each episode's start (``episode_start``); the
+    actor cache and :func:`mlp_actions` are not used for it (they hold the MLP only). Its lanes are
+    predicted one row at a time, so a lane flies as it flies alone (:meth:`command` and
+    :meth:`command_batch` agree bit for bit). A run trained with ``history`` sees the measurement
+    record (:class:`agents.training.history.LaneHistory`, kept from the measurements at each decision)
+    after the observation, as in training.
     """
 
     def __init__(self, path: str | Path, which: str = "best", deterministic: bool = True):
@@ -183,9 +191,15 @@ class PPOPolicy(Policy):
         self._model_file = model_file
         self._model = None
         self.deterministic = bool(deterministic)
+        self.algo = hp.get("algo", "PPO")
+        if self.algo not in ("PPO", "RecurrentPPO"):
+            raise ValueError(f"ppo:{path}: algo: {self.algo!r} is not PPO or RecurrentPPO")
+        self.recurrent = self.algo == "RecurrentPPO"
         # the deterministic actor and the statistics, from the actor cache when it holds this model
-        # (no stable-baselines3 or torch import: ~2.5 s a process), else read from the files
-        cached = read_actor_cache(model_file, stats) if self.deterministic else None
+        # (no stable-baselines3 or torch import: ~2.5 s a process), else read from the files; a
+        # recurrent actor (an LSTM) is neither cached nor read into numpy layers
+        mlp = self.deterministic and not self.recurrent
+        cached = read_actor_cache(model_file, stats) if mlp else None
         if cached is not None:
             self._layers, self._obs_rms, self._clip_obs, self._eps, self._norm, obs_shape, self._low, self._high = cached
         else:
@@ -197,7 +211,7 @@ class PPOPolicy(Policy):
                 vn = pickle.load(fh)
             self._obs_rms, self._clip_obs, self._eps = vn.obs_rms, vn.clip_obs, vn.epsilon
             self._norm = bool(vn.norm_obs)
-            self._layers = actor_layers(self.model) if self.deterministic else None
+            self._layers = actor_layers(self.model) if mlp else None
             obs_shape = tuple(self.model.observation_space.shape)
             self._low = np.asarray(self.model.action_space.low, dtype=np.float32)
             self._high = np.asarray(self.model.action_space.high, dtype=np.float32)
@@ -206,14 +220,34 @@ class PPOPolicy(Policy):
                                   self._norm, obs_shape, self._low, self._high)
         self.residual = load_residual(hp, run)
         self.n_stack = int(hp.get("frame_stack", 1))
+        if self.recurrent and self.n_stack != 1:
+            raise ValueError(f"ppo:{path}: frame_stack: {self.n_stack} with algo RecurrentPPO; allowed: 1")
         self._obs_dim = len(self._obs_rms.mean)
         if obs_shape != (self._obs_dim * self.n_stack,):
             raise ValueError(f"ppo:{path}: the network takes {obs_shape} observations, not "
                              f"frame_stack {self.n_stack} x {self._obs_dim}")
+        from agents.training.history import LaneHistory, history_settings
+
+        self._history_s = history_settings(hp)
+        self._record = None if self._history_s is None else LaneHistory(cfg, *self._history_s, 1)
+        self._record_lanes: LaneHistory | None = None
+        base_dim = int(observe_measurements(cfg, _zero_measurements(), self._t_ref).shape[0])
+        extra = 0 if self._record is None else self._record.n_extra
+        if self._obs_dim != base_dim + extra:
+            what = f"the observation ({base_dim})" + (f" + the history ({extra})" if extra else "")
+            raise ValueError(f"ppo:{path}: the network's statistics are of {self._obs_dim} observations, not "
+                             f"{what} (config.yaml's history?)")
+        self._k = 0
+        self._k_lanes: np.ndarray | None = None
+        self._lstm: tuple | None = None
+        self._lstm_lanes: tuple | None = None
+        self._starts: np.ndarray | None = None
+        self._starts_one: np.ndarray | None = None
         self._stack = np.zeros((self.n_stack, self._obs_dim), dtype=np.float32)
         self._stack_lanes: np.ndarray | None = None
-        # deterministic through mlp_actions: a lane's action does not depend on the other lanes
-        self.batchable = self._layers is not None
+        # deterministic through mlp_actions (or a recurrent model row by row): a lane's action does not
+        # depend on the other lanes
+        self.batchable = self._layers is not None or (self.recurrent and self.deterministic)
         self.name = f"ppo:{run.name}"
         self._next = 0.0
         self._cmd = 0.0
@@ -227,9 +261,14 @@ class PPOPolicy(Policy):
         """The stable-baselines3 PPO model (loaded on first use: the deterministic actor flies
         without it)."""
         if self._model is None:
-            from stable_baselines3 import PPO
+            if self.recurrent:
+                from sb3_contrib import RecurrentPPO
 
-            self._model = PPO.load(self._model_file, device="cpu")
+                self._model = RecurrentPPO.load(self._model_file, device="cpu")
+            else:
+                from stable_baselines3 import PPO
+
+                self._model = PPO.load(self._model_file, device="cpu")
         return self._model
 
     def __deepcopy__(self, memo):
@@ -245,6 +284,11 @@ class PPOPolicy(Policy):
         self._next = 0.0
         self._cmd = 0.0
         self._stack[:] = 0.0
+        self._k = 0
+        if self._record is not None:
+            self._record.clear()
+        if self.recurrent:
+            self._lstm, self._starts_one = self._lstm_zeros(1), np.ones(1, dtype=bool)
         self._base = None if self.residual is None else ResidualBase(self.residual, scenario, 1, self.ctrl_dt)
 
     def reset_batch(self, scenario, n: int) -> None:
@@ -254,7 +298,33 @@ class PPOPolicy(Policy):
         self._next_lanes = np.zeros(n)
         self._cmd_lanes = np.zeros(n)
         self._stack_lanes = np.zeros((n, self.n_stack, self._obs_dim), dtype=np.float32)
+        self._k_lanes = np.zeros(n, dtype=np.int64)
+        if self._history_s is not None:
+            from agents.training.history import LaneHistory
+
+            self._record_lanes = LaneHistory(self.cfg, *self._history_s, n)
+        if self.recurrent:
+            self._lstm_lanes, self._starts = self._lstm_zeros(n), np.ones(n, dtype=bool)
         self._base_lanes = None if self.residual is None else ResidualBase(self.residual, scenario, n, self.ctrl_dt)
+
+    def _lstm_zeros(self, n: int) -> tuple:
+        """A recurrent actor's LSTM state (h, c) for ``n`` lanes, zeros: (layers, n, hidden) each."""
+        layers, _, hidden = self.model.policy.lstm_hidden_state_shape
+        return np.zeros((layers, n, hidden), dtype=np.float32), np.zeros((layers, n, hidden), dtype=np.float32)
+
+    def _recurrent_actions(self, obs: np.ndarray, lanes, state: tuple, starts: np.ndarray) -> np.ndarray:
+        """A recurrent model's actions for the normalised observations ``obs`` (rows) of ``lanes``
+        (their LSTM states ``state`` and episode-start flags ``starts``, updated in place), one row
+        at a time (a lane's action whatever the other lanes), through ``model.predict``."""
+        h, c = state
+        out = np.empty(len(obs))
+        for j, lane in enumerate(lanes):
+            a, (h1, c1) = self.model.predict(obs[j:j + 1], state=(h[:, lane:lane + 1], c[:, lane:lane + 1]),
+                                             episode_start=starts[lane:lane + 1], deterministic=self.deterministic)
+            h[:, lane:lane + 1], c[:, lane:lane + 1] = h1, c1
+            starts[lane] = False
+            out[j] = np.clip(np.asarray(a).reshape(1, -1)[0, 0], -1.0, 1.0)
+        return out
 
     def observation(self, m: dict) -> np.ndarray:
         """The environment's own observation of the measurements ``m``
@@ -295,10 +365,20 @@ class PPOPolicy(Policy):
     def command(self, m: dict) -> float:
         if m["t_s"] >= self._next - 1e-6:
             self._next += self.ctrl_dt
-            o = self.normalise(self.observation(m)[None, :])
+            o = self.observation(m)[None, :]
+            if self._record is not None:  # the decision's step k: sampled into the record first
+                self._record.record([0], [self._k], [m])
+                o = self._record.append(o)
+            self._k += 1
+            o = self.normalise(o)
             if self.n_stack > 1:
                 o = push_frame(self._stack, o[0])[None, :]
-            self._cmd = self._to_command(float(self.actions(o)[0]), m, self._base)
+            if self.recurrent:
+                assert self._lstm is not None and self._starts_one is not None, "command() before reset()"
+                a = float(self._recurrent_actions(o, [0], self._lstm, self._starts_one)[0])
+            else:
+                a = float(self.actions(o)[0])
+            self._cmd = self._to_command(a, m, self._base)
         return self._cmd
 
     def command_batch(self, measurements: list[dict], lanes=None) -> np.ndarray:
@@ -311,15 +391,32 @@ class PPOPolicy(Policy):
         due = np.flatnonzero(t >= self._next_lanes[idx] - 1e-6)
         if due.size:
             self._next_lanes[idx[due]] += self.ctrl_dt
-            obs = self.normalise(np.stack([self.observation(measurements[j]) for j in due]))
+            lanes_due = idx[due]
+            obs = np.stack([self.observation(measurements[j]) for j in due])
+            if self._record_lanes is not None:
+                self._record_lanes.record(lanes_due, self._k_lanes[lanes_due], [measurements[j] for j in due])
+                obs = self._record_lanes.append(obs, lanes_due)
+            self._k_lanes[lanes_due] += 1
+            obs = self.normalise(obs)
             if self.n_stack > 1:
-                lanes_due = idx[due]
                 st = self._stack_lanes[lanes_due]
                 obs = push_frame(st, obs)
                 self._stack_lanes[lanes_due] = st
-            for j, a in zip(due, self.actions(obs), strict=True):
+            if self.recurrent:
+                assert self._lstm_lanes is not None and self._starts is not None
+                acts = self._recurrent_actions(obs, lanes_due, self._lstm_lanes, self._starts)
+            else:
+                acts = self.actions(obs)
+            for j, a in zip(due, acts, strict=True):
                 self._cmd_lanes[idx[j]] = self._to_command(float(a), measurements[j], self._base_lanes, int(idx[j]))
         return self._cmd_lanes[idx].copy()
+
+
+def _zero_measurements() -> dict:
+    """A measurement dict of zeros (the observation's size only)."""
+    from tether_env.policies import MEASUREMENTS
+
+    return dict.fromkeys(MEASUREMENTS, 0.0)
 
 
 #: bump when what the actor cache stores, or how actor_layers reads a network, changes
@@ -402,6 +499,8 @@ def actor_layers(model) -> list | None:
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
     pol = model.policy
+    if hasattr(pol, "lstm_actor"):  # sb3-contrib's recurrent policy: an LSTM before the MLP, not read here
+        return None
     extractor = pol.features_extractor if pol.share_features_extractor else pol.pi_features_extractor
     if (not isinstance(pol.action_dist, DiagGaussianDistribution) or pol.squash_output
             or not isinstance(extractor, FlattenExtractor) or len(model.observation_space.shape) != 1):

@@ -54,12 +54,14 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
 
 from agents.policies.ppo import RUN_STATUS, push_frame, run_status
 from agents.policies.residual import ResidualBase, base_to_action
+from agents.training.history import history_settings
 from agents.training.schema import ACTIVATIONS, OUR_KEYS, PPO_KEYS, SCHEMA, eval_tiers, read_yaml, rounding_note, show
 from agents.training.schema import validate as validate_keys
 from tether_env.envs import ENV_IDS, env_id_kwargs
@@ -151,16 +153,26 @@ def make_venv(env_id: str, n_envs: int, env_kwargs: dict, residual: dict | None 
 
 
 def evaluate_vec(model, obs_rms_env, env_id: str, env_kwargs: dict, seeds, residual: dict | None = None,
-                 n_stack: int = 1) -> dict:
+                 n_stack: int = 1, history: tuple[float, float] | None = None) -> dict:
     """Fly the deterministic policy once on each seed (one lane per seed, native vector env; the
-    last ``n_stack`` normalised observations stacked, as in training); returns success (captured) and
-    within-limits (captured with zero cost) rates and the mean return."""
+    last ``n_stack`` normalised observations stacked, as in training; with ``history`` (every_s,
+    horizon_s) the measurement record after the observation; a recurrent model's LSTM state carried
+    per lane from the episode's start); returns success (captured) and within-limits (captured with
+    zero cost) rates and the mean return."""
     from tether_env.envs.vector import TetherAerocaptureVectorEnv
 
     seeds = list(seeds)
     venv = TetherAerocaptureVectorEnv(len(seeds), **{**env_id_kwargs(env_id), **env_kwargs})
-    obs, _ = venv.reset(seed=seeds)
+    stepper: Any = venv
+    if history is not None:
+        from tether_env.envs.wrappers import MeasurementHistoryVector
+
+        stepper = MeasurementHistoryVector(venv, *history)
+    obs, _ = stepper.reset(seed=seeds)
     n = len(seeds)
+    recurrent = _is_recurrent(model)
+    state = None
+    starts = np.ones(n, dtype=bool)
     if residual is not None:
         lo, hi = venv.cfg.command_range
         base = ResidualBase(residual, venv.cfg.scenario, n, venv.cfg.ctrl_dt_s)
@@ -176,20 +188,29 @@ def evaluate_vec(model, obs_rms_env, env_id: str, env_kwargs: dict, seeds, resid
             if stack is None:
                 stack = np.zeros((n, n_stack, o.shape[1]), dtype=o.dtype)
             o = push_frame(stack, o)
-        act, _ = model.predict(o, deterministic=True)
+        if recurrent:  # finished lanes are ignored: one episode start, at the first step
+            act, state = model.predict(o, state=state, episode_start=starts, deterministic=True)
+            starts = np.zeros(n, dtype=bool)
+        else:
+            act, _ = model.predict(o, deterministic=True)
         if residual is not None:  # finished lanes are stepped on (and ignored): their base reads on too
             act = base_to_action(base.means_of_batch(venv.batch, lanes), residual["scale"], act, hi, lo)
-        obs, r, term, trunc, info = venv.step(act)
+        obs, r, term, trunc, info = stepper.step(act)
         live = ~done
         ret[live] += r[live]
         cost[live] += info["cost"][live]
         fin = live & (term | trunc)
         success[fin] = info["success"][fin]
         done |= term | trunc
-    venv.close()
+    stepper.close()
     within = success & (cost == 0.0)
     return {"success_rate": float(success.mean()), "within_limits_rate": float(within.mean()),
             "mean_return": float(ret.mean())}
+
+
+def _is_recurrent(model) -> bool:
+    """Whether ``model`` is sb3-contrib's RecurrentPPO (its predict takes the LSTM state)."""
+    return type(model).__name__ == "RecurrentPPO"
 
 
 def git_commit() -> str:
@@ -346,6 +367,7 @@ def run_training(plan: Plan, progress: bool = True, argv: list[str] | None = Non
     from agents.training.curriculum import Curriculum
     from agents.training.curriculum import parse as parse_curriculum
     from agents.training.lagrangian import parse
+    from agents.training.schema import ALGOS, DEFAULTS
 
     env_id, resolved, seed, run, residual, n_envs = plan.env_id, plan.hp, plan.seed, plan.run, plan.residual, plan.n_envs
     config = plan.config
@@ -378,6 +400,11 @@ def run_training(plan: Plan, progress: bool = True, argv: list[str] | None = Non
                 tiers = eval_tiers(resolved)
                 venv = make_venv(env_id, n_envs, env_kwargs, residual, curriculum)
                 venv.seed(seed * n_envs)  # lane i: seed * n_envs + i (SB3's make_vec_env convention, disjoint per seed)
+                history_s = history_settings(resolved)
+                if history_s is not None:  # the measurement record after the observation, below VecNormalize
+                    from agents.training.history import history_vecenv
+
+                    venv = history_vecenv(venv, *history_s)
                 lagrangian = parse(resolved.get("lagrangian"))
                 penalty = None
                 if lagrangian is not None:  # PPO-Lagrangian (agents.training.lagrangian): below VecNormalize
@@ -400,9 +427,17 @@ def run_training(plan: Plan, progress: bool = True, argv: list[str] | None = Non
                     print("tensorboard is not installed (pip install tensorboard): no TensorBoard logs",
                           file=sys.stderr)
                 ppo_kwargs = {k: resolved[k] for k in PPO_KEYS if k in resolved}
-                model = PPO(resolved.get("policy", "MlpPolicy"), venv, seed=seed, verbose=0, tensorboard_log=tb,
-                            policy_kwargs=policy_kwargs_from(resolved.get("policy_kwargs")),
-                            device=resolved.get("device", "cpu"), **ppo_kwargs)
+                algo = resolved.get("algo", "PPO")
+                learner: Any = PPO
+                if algo == "RecurrentPPO":
+                    from sb3_contrib import RecurrentPPO
+
+                    learner = RecurrentPPO
+                    for k in ("n_steps", "batch_size"):  # the schema's (PPO's) defaults, not sb3-contrib's
+                        ppo_kwargs.setdefault(k, DEFAULTS[k])
+                model = learner(resolved.get("policy", ALGOS[algo]), venv, seed=seed, verbose=0, tensorboard_log=tb,
+                                policy_kwargs=policy_kwargs_from(resolved.get("policy_kwargs")),
+                                device=resolved.get("device", "cpu"), **ppo_kwargs)
                 eval_seeds = range(eval_base, eval_base + n_eval)
                 eval_freq = int(resolved.get("eval_freq", 0))
                 ckpt_freq = int(resolved.get("checkpoint_freq", 0))
@@ -437,10 +472,11 @@ def run_training(plan: Plan, progress: bool = True, argv: list[str] | None = Non
 
                     def _evaluate(self):
                         if tiers == [env_kwargs.get("dispersions", "none")]:
-                            res = evaluate_vec(self.model, norm_env, env_id, env_kwargs, eval_seeds, residual, n_stack)
+                            res = evaluate_vec(self.model, norm_env, env_id, env_kwargs, eval_seeds, residual, n_stack,
+                                               history_s)
                         else:  # the mean over the named sets, each tier's rates beside it
                             per = {t: evaluate_vec(self.model, norm_env, env_id, {**env_kwargs, "dispersions": t},
-                                                   eval_seeds, residual, n_stack) for t in tiers}
+                                                   eval_seeds, residual, n_stack, history_s) for t in tiers}
                             res = {k: float(np.mean([r[k] for r in per.values()])) for k in next(iter(per.values()))}
                             res["per_tier"] = per
                         res["timesteps"] = int(self.num_timesteps)

@@ -31,7 +31,9 @@ ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "gelu": "GELU"}
 #: the devices a config may name
 DEVICES = ("cpu", "cuda", "auto")
 #: the policies a config may name (the observation is a flat vector)
-POLICIES = ("MlpPolicy",)
+POLICIES = ("MlpPolicy", "MlpLstmPolicy")
+#: the learners a config may name -> the policy each takes (its default)
+ALGOS = {"PPO": "MlpPolicy", "RecurrentPPO": "MlpLstmPolicy"}
 #: the largest count a config or flag may give for the steps of a run
 MAX_TIMESTEPS = 10**12
 #: the largest rollout (n_steps x n_envs): the rollout buffer holds it in memory
@@ -134,10 +136,17 @@ SCHEMA: dict[str, Key] = {
                   "lanes of the vector environment (lane i seeded seed x n_envs + i)", "ours"),
     "n_timesteps": Key("integer", f"an integer in [n_steps x n_envs, {MAX_TIMESTEPS:,}]", "100000",
                        "training steps (rounded up to whole rollouts; --total-timesteps overrides)", "ours"),
-    "policy": Key("string", f"one of {', '.join(POLICIES)}", "MlpPolicy", "SB3's policy class", "ours"),
+    "algo": Key("string", f"one of {', '.join(ALGOS)}", "PPO",
+                "the learner: stable-baselines3's PPO or sb3-contrib's RecurrentPPO (an LSTM before the MLP)", "ours"),
+    "policy": Key("string", "one of MlpPolicy (algo PPO), MlpLstmPolicy (algo RecurrentPPO)", "the algo's",
+                  "SB3's policy class", "ours"),
     "policy_kwargs": Key("mapping", "keys net_arch (a list of widths in [1, 4096], at most 16, or {pi: [...], vf: "
                          f"[...]}}), activation_fn (one of {', '.join(ACTIVATIONS)}), log_std_init (a number "
-                         "in [-20, 20]), ortho_init (true or false)", "SB3's", "the actor-critic network", "ours"),
+                         "in [-20, 20]), ortho_init (true or false); with algo RecurrentPPO also lstm_hidden_size "
+                         "(an integer in [1, 4096]), n_lstm_layers (an integer in [1, 16]), shared_lstm, "
+                         "enable_critic_lstm (true or false; shared_lstm needs enable_critic_lstm false)",
+                         "SB3's (sb3-contrib's: lstm_hidden_size 256, n_lstm_layers 1)", "the actor-critic network",
+                         "ours"),
     "normalize": Key("mapping", "keys norm_obs, norm_reward (true or false), clip_obs, clip_reward, epsilon "
                      "(finite numbers > 0)", "{norm_obs: true, norm_reward: true}",
                      "VecNormalize's arguments (its gamma is the config's)", "ours"),
@@ -164,7 +173,12 @@ SCHEMA: dict[str, Key] = {
     "lagrangian": Key("mapping or null", "keys cost_limit, lr, lambda_init, lambda_max (numbers >= 0, "
                       "lambda_init <= lambda_max); agents.training.lagrangian.parse", "none",
                       "PPO-Lagrangian's cost penalty", "ours"),
-    "frame_stack": Key("integer", "an integer in [1, 64]", "1", "the last k observations the policy sees", "ours"),
+    "frame_stack": Key("integer", "an integer in [1, 64] (1 with algo RecurrentPPO: the LSTM carries the past)", "1",
+                       "the last k observations the policy sees", "ours"),
+    "history": Key("mapping or null", "keys every_s (a number > 0, a whole number of control steps), horizon_s "
+                   "(a number >= every_s)", "none (a mapping: every_s 10, horizon_s 450)",
+                   "the measurement record since the episode began, after the observation "
+                   "(tether_env.envs.wrappers.MeasurementHistory's features; agents.training.history)", "ours"),
     "curriculum": Key("list or null", "stages {from_step: N, tiers: {set: weight}}, from 0 up; "
                       "agents.training.curriculum.parse", "none",
                       "the dispersion sets the training episodes draw from, by step", "ours"),
@@ -174,7 +188,12 @@ PPO_KEYS = tuple(k for k, v in SCHEMA.items() if v.section == "ppo")
 #: the keys agents.train reads itself
 OUR_KEYS = tuple(k for k, v in SCHEMA.items() if v.section == "ours")
 #: policy_kwargs' keys
-POLICY_KWARGS = ("net_arch", "activation_fn", "log_std_init", "ortho_init")
+POLICY_KWARGS = ("net_arch", "activation_fn", "log_std_init", "ortho_init", "lstm_hidden_size", "n_lstm_layers",
+                 "shared_lstm", "enable_critic_lstm")
+#: policy_kwargs' keys of RecurrentPPO's policy only
+LSTM_KWARGS = ("lstm_hidden_size", "n_lstm_layers", "shared_lstm", "enable_critic_lstm")
+#: history's keys
+HISTORY_KEYS = ("every_s", "horizon_s")
 #: normalize's keys
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon")
 
@@ -277,7 +296,36 @@ def _policy_kwargs(v) -> dict:
             raise Bad(f"log_std_init: {show(pk['log_std_init'])} is not a number in [-20, 20]") from None
     if "ortho_init" in pk and not isinstance(pk["ortho_init"], bool):
         raise Bad(f"ortho_init: {show(pk['ortho_init'])} is not true or false")
+    for k, hi in (("lstm_hidden_size", 4096), ("n_lstm_layers", 16)):
+        if k in pk:
+            v = pk[k]
+            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= hi:
+                raise Bad(f"{k}: {show(v)} is not an integer in [1, {hi}]")
+    for k in ("shared_lstm", "enable_critic_lstm"):
+        if k in pk and not isinstance(pk[k], bool):
+            raise Bad(f"{k}: {show(pk[k])} is not true or false")
     return pk
+
+
+def _history(v, env_cfg) -> dict | None:
+    """``history`` with its defaults filled in (None: off); the sampling checked on the environment's
+    control step (:class:`tether_env.envs.wrappers.MeasurementHistory`)."""
+    if v is None:
+        return None
+    from agents.training.history import DEFAULT_EVERY_S, DEFAULT_HORIZON_S, LaneHistory
+
+    h = _mapping("history", v, HISTORY_KEYS)
+    out = {}
+    for k, default in (("every_s", DEFAULT_EVERY_S), ("horizon_s", DEFAULT_HORIZON_S)):
+        try:
+            out[k] = _number(k, h.get(k, default), lo=0.0, lo_open=True)
+        except Bad:
+            raise Bad(f"{k}: {show(h[k])} is not a finite number > 0 (seconds)") from None
+    try:
+        LaneHistory(env_cfg, out["every_s"], out["horizon_s"], 1)
+    except ValueError as exc:
+        raise Bad(one_line(exc)) from None
+    return out
 
 
 def _normalize(v) -> dict:
@@ -440,12 +488,29 @@ def validate(hp, where: str, env_id: str, base_dir: Path | None = None, seed: in
         key = "n_timesteps"
         if key in out:
             out[key] = _integer(key, out[key], 1, MAX_TIMESTEPS, whole_floats=True)
+        key = "algo"
+        algo = out.get(key, "PPO")
+        if not isinstance(algo, str) or algo not in ALGOS:
+            raise Bad(f"{show(algo)} is not {SCHEMA[key].allowed}")
+        if algo == "RecurrentPPO":
+            try:
+                import sb3_contrib  # noqa: F401
+            except ImportError:
+                raise Bad("'RecurrentPPO' needs sb3-contrib (pip install sb3-contrib, or the rl extra)") from None
         key = "policy"
         if key in out and (not isinstance(out[key], str) or out[key] not in POLICIES):
             raise Bad(f"{show(out[key])} is not {SCHEMA[key].allowed}")
+        if key in out and out[key] != ALGOS[algo]:
+            raise Bad(f"{show(out[key])} is not algo {algo}'s policy; allowed: {ALGOS[algo]}")
         key = "policy_kwargs"
         if key in out:
             out[key] = _policy_kwargs(out[key])
+            lstm = [k for k in LSTM_KWARGS if k in out[key]]
+            if lstm and algo != "RecurrentPPO":
+                raise Bad(f"{lstm[0]}: {show(out[key][lstm[0]])} is RecurrentPPO's (an LSTM policy); allowed: with "
+                          "algo RecurrentPPO only")
+            if out[key].get("shared_lstm") and out[key].get("enable_critic_lstm", True):
+                raise Bad("shared_lstm: true needs enable_critic_lstm: false (the critic shares the actor's LSTM)")
         key = "normalize"
         if key in out:
             out[key] = _normalize(out[key])
@@ -455,10 +520,15 @@ def validate(hp, where: str, env_id: str, base_dir: Path | None = None, seed: in
         key = "frame_stack"
         if key in out:
             _integer(key, out[key], 1, 64)
+            if algo == "RecurrentPPO" and out[key] != 1:
+                raise Bad(f"{out[key]} with algo RecurrentPPO: the LSTM carries the past; allowed: 1 (or algo PPO)")
         key = "env_kwargs"
         env_kw, env_cfg = _env_kwargs(out.get(key, {}), env_id)
         if key in out:
             out[key] = env_kw
+        key = "history"
+        if key in out:
+            out[key] = _history(out[key], env_cfg)
         key = "residual_scale"
         if key in out:
             out[key] = _number(key, out[key], lo=0.0, hi=1.0, lo_open=True)
