@@ -45,7 +45,13 @@ seed order, so the table is identical for any number of workers and either path 
   shared;
 - *failures*: count by outcome (``escaped``, ``tether_snapped``, ...), ``apoapsis_beyond_soi`` for
   e < 1 with the apoapsis outside the sphere of influence, and ``over_limits`` for captures that
-  crossed a working limit.
+  crossed a working limit;
+- *limits crossed*: which limits decided: the episodes that crossed each of
+  :data:`tether_env.outcomes.LIMIT_NAMES` (the environment's ``info["limits_crossed"]``: above the
+  working tension or temperature limit, slack, snapped, melted, not captured into the band; an
+  episode may cross several), the non-zero counts only (``none``: every episode within limits).
+  The JSON rows carry each episode's ``limits_crossed`` (a list of those names, in that order,
+  empty exactly when ``within_limits``), the summaries the count of every name.
 
 - *share of ceiling*: where the benchmark's per-seed ceiling is known (:mod:`agents.evaluation.ceiling`, the
   committed file ``configs/ceiling/<scenario>-<dispersions>-<model>.json`` or ``--ceiling FILE``),
@@ -87,7 +93,9 @@ this process dies, however: :func:`exit_with_parent`), writes the rows of the se
 finished (the finished chunks) to ``--out``'s ``results.json`` marked ``partial`` (and its table to
 ``table.md``), says so in one line and exits 130 / 143. The same command with ``--resume`` keeps
 those seeds and flies the others, to the rows of an uninterrupted run (the non-finite values that
-``results.json`` writes as null are restored from ``partial.nonfinite``).
+``results.json`` writes as null are restored from ``partial.nonfinite``). A partial file whose rows
+lack ``limits_crossed`` (written before the rows carried it) is refused: start it again with
+``--overwrite``.
 """
 
 from __future__ import annotations
@@ -115,6 +123,7 @@ import numpy as np  # noqa: E402
 from agents.common import CEILING_DIR, model_choices  # noqa: E402
 from tether_env.dispersions import names as dispersion_names  # noqa: E402
 from tether_env.envs.aerocapture import EVAL_SEED_BASE, EVAL_SEEDS  # noqa: E402
+from tether_env.outcomes import LIMIT_NAMES  # noqa: E402
 
 N_TRAJECTORIES = 3  # example trajectories recorded per policy (the first seeds)
 MAX_LANES = 256  # lanes of one vector environment; more seeds fly as several batches in turn
@@ -238,7 +247,18 @@ def episode_row(policy_name: str, seed: int, r: dict, scenario, wall_s: float) -
             "apoapsis_km": float(r["apoapsis_m"]) * 1e-3 if r["success"] and math.isfinite(r["apoapsis_m"]) else None,
             "peak_tension_over_strength": float(r["max_tension_N"]) / scenario.tether.strength_N,
             "peak_temperature_K": r["max_temperature_K"], "total_cost_s": float(r["total_cost"]),
-            "return": float(r["return"]), "wall_s": wall_s}
+            "return": float(r["return"]), "wall_s": wall_s,
+            "limits_crossed": limits_list(r["limits_crossed"])}
+
+
+def limits_list(names) -> list[str]:
+    """An episode's ``limits_crossed`` as the rows carry it: a list of names of
+    :data:`~tether_env.outcomes.LIMIT_NAMES`, in that order (ValueError for another name)."""
+    names = list(names)
+    unknown = [n for n in names if n not in LIMIT_NAMES]
+    if unknown:
+        raise ValueError(f"limits_crossed: {unknown!r} not among {', '.join(LIMIT_NAMES)}")
+    return [n for n in LIMIT_NAMES if n in names]
 
 
 def sensor_kwargs(sensors) -> dict:
@@ -570,6 +590,7 @@ def summarize(rows: list[dict], target_km: float | None) -> dict:
             "peak_tension_over_strength_p95": float(np.percentile(tens, 95)) if n else None,
             "peak_temperature_p95_K": float(np.percentile(temps, 95)) if temps.size else None,
             "failures": dict(sorted(fails.items())),
+            "limits_crossed": {name: sum(name in r["limits_crossed"] for r in rows) for name in LIMIT_NAMES},
             "wall_s_per_episode": float(np.mean([r["wall_s"] for r in rows])) if n else None}
 
 
@@ -594,7 +615,8 @@ def table(summaries: dict[str, dict], target_km: float | None) -> str:
     held = any("held_ceiling_share" in v for v in summaries.values())
     head = ["policy", "N", "within limits [95% CI]", *(["share of ceiling"] if share else []),
             *(["share of held ceiling"] if held else []),
-            f"paired vs {first}: +/- (McNemar p)", "captured", apo, "T/strength p95", "temp p95 (K)", "failures"]
+            f"paired vs {first}: +/- (McNemar p)", "captured", apo, "T/strength p95", "temp p95 (K)", "failures",
+            "limits crossed"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 
     def shares(s: dict) -> list[str]:
@@ -615,7 +637,7 @@ def table(summaries: dict[str, dict], target_km: float | None) -> str:
         fails = ", ".join(f"{k} {v}" for k, v in s["failures"].items()) or "none"
         if s.get("ceiling"):
             cells = [name, str(s["episodes"]), f"{s['within_limits_rate']:.3f} [{lo:.3f}, {hi:.3f}]",
-                     *shares(s), "-", "-", "-", "-", "-", f"infeasible: {fails}"]
+                     *shares(s), "-", "-", "-", "-", "-", f"infeasible: {fails}", "-"]
             lines.append("| " + " | ".join(cells) + " |")
             continue
         a = ("-" if s["apoapsis_median_km"] is None else f"{s['apoapsis_median_km']:.3g} / {s['apoapsis_p95_km']:.3g}")
@@ -623,9 +645,19 @@ def table(summaries: dict[str, dict], target_km: float | None) -> str:
         pv = s.get("paired")
         pcol = "-" if not pv else f"+{pv['wins']} / -{pv['losses']} ({pv['mcnemar_p']:.2g})"
         cells = [name, str(s["episodes"]), f"{s['within_limits_rate']:.3f} [{lo:.3f}, {hi:.3f}]", *shares(s), pcol,
-                 f"{s['capture_rate']:.3f}", a, f"{s['peak_tension_over_strength_p95']:.3f}", temp, fails]
+                 f"{s['capture_rate']:.3f}", a, f"{s['peak_tension_over_strength_p95']:.3f}", temp, fails,
+                 limits_cell(s.get("limits_crossed"))]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def limits_cell(counts: dict | None) -> str:
+    """The table's *limits crossed* cell of a summary's ``limits_crossed`` counts: the non-zero ones
+    in :data:`~tether_env.outcomes.LIMIT_NAMES` order, ``none`` when every count is 0, ``-`` without
+    counts (a results file written before the summaries carried them)."""
+    if counts is None:
+        return "-"
+    return ", ".join(f"{k} {v}" for k, v in counts.items() if v) or "none"
 
 
 def _ceilings(ceiling, held_ceiling, scenario: str, dispersions: str, model: str, seeds: list[int]) -> list:
@@ -771,6 +803,12 @@ def _kept(keep: dict | None, settings: dict, policies: list[str], seeds: list[in
     if old is not None and old != fingerprint:
         raise ResumeMismatch(f"the earlier results were flown on another version of the benchmark (fingerprint "
                          f"{old[:12]} against {fingerprint[:12]}); start again with --overwrite")
+    old_rows = [(p, r) for p in policies for r in [*keep["rows"][p], *keep["trajectories"].get(p, [])]]
+    lacking = [(p, int(r["seed"])) for p, r in old_rows if "limits_crossed" not in r]
+    if lacking:
+        p, seed = lacking[0]
+        raise ResumeMismatch(f"{len(lacking)} earlier rows lack limits_crossed (first: {p}, seed {seed}; written "
+                             "before the rows carried it); start again with --overwrite")
     wanted = set(seeds)
     done = None
     for p in policies:

@@ -13,6 +13,7 @@ from agents.policies.ppo import PPOPolicy, mlp_actions
 from tether_env.envs.aerocapture import TetherAerocaptureEnv
 from tether_env.envs.rollout import run_episodes
 from tether_env.envs.vector import TetherAerocaptureVectorEnv
+from tether_env.outcomes import LIMIT_NAMES
 from tether_env.policies import Policy, Schedule
 
 SCENARIO = "control_benchmark_v1"
@@ -34,12 +35,16 @@ def test_batched_rows_equal_the_per_episode_rows(dispersions):
     for p in POLICIES:
         assert [r["seed"] for r in lanes["rows"][p]] == eval_seeds(5)
         assert _strip(lanes["rows"][p]) == _strip(one["rows"][p]), p
+        # which limits decided each episode (info["limits_crossed"]): the same names on both paths
+        assert [r["limits_crossed"] for r in lanes["rows"][p]] == [r["limits_crossed"] for r in one["rows"][p]], p
+        assert all((r["limits_crossed"] == []) == r["within_limits"] for r in lanes["rows"][p]), p
     assert {k: v for k, v in lanes.items() if k not in ("wall_s", "rows", "summaries")} == \
         {k: v for k, v in one.items() if k not in ("wall_s", "rows", "summaries")}
     for p in POLICIES:
         s1, s2 = (dict(res["summaries"][p]) for res in (one, lanes))
         s1.pop("wall_s_per_episode"), s2.pop("wall_s_per_episode")
         assert s1 == s2
+        assert list(s2["limits_crossed"]) == list(LIMIT_NAMES)
 
 
 @pytest.mark.slow
@@ -52,6 +57,7 @@ def test_shared_chunks_fly_in_the_pool_with_their_trajectories():
     assert make_policy("npc").batchable
     for p in names:
         assert _strip(res["rows"][p]) == _strip(ref["rows"][p]), p
+        assert [r["limits_crossed"] for r in res["rows"][p]] == [r["limits_crossed"] for r in ref["rows"][p]], p
         assert _strip(res["trajectories"][p]) == _strip(ref["trajectories"][p]), p
         assert [r["seed"] for r in res["trajectories"][p]] == eval_seeds(3)
         assert all("trajectory" not in r for r in res["rows"][p])
@@ -161,6 +167,7 @@ def test_a_chunk_flies_the_policies_that_cannot_share_lanes_per_episode():
     ref = _worker(("wait", seeds[:2], SCENARIO, "nominal", "lumped", None, True), _WaitThenReelIn()) + \
         _worker(("wait", seeds[2:], SCENARIO, "nominal", "lumped", None, False), _WaitThenReelIn())
     assert _strip(got["wait"]) == _strip(ref)
+    assert [r["limits_crossed"] for r in got["wait"]] == [r["limits_crossed"] for r in ref]
     assert ["trajectory" in r for r in got["wait"]] == ["trajectory" in r for r in got["passive"]] == [True, True, False]
     alone = evaluate(["passive"], scenario=SCENARIO, episodes=3, workers=1, ceiling=None, per_episode=True)
     assert [{k: v for k, v in r.items() if k != "trajectory"} for r in _strip(got["passive"])] == \
