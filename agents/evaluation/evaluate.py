@@ -530,21 +530,6 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
-def available_memory() -> int | None:
-    """Bytes of memory available now (``MemAvailable``), else the physical memory; None if unknown."""
-    try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
-    except (AttributeError, ValueError, OSError):
-        return None
-
-
 def _size(n: float) -> str:
     for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
         if n < 1000 or unit == "PB":
@@ -557,7 +542,10 @@ def memory_problem(count: int, bytes_each: int, what: str) -> str | None:
     """Why ``count`` items (``what``: their name, e.g. "episodes of 3 policies") of ``bytes_each``
     bytes each cannot be held in memory here (more than half of what is available), with the
     estimate and the largest count that fits; None when they fit or the memory is unknown."""
-    avail = available_memory()
+    from tether_env.simulate import available_memory_bytes  # the one reading of the machine's memory
+
+    mem = available_memory_bytes()
+    avail = None if mem is None else int(mem)
     need = int(count) * int(bytes_each)
     if avail is None or need <= avail // 2:
         return None
