@@ -9,6 +9,7 @@ import csv
 import importlib
 import json
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -251,3 +252,58 @@ def test_sweep_counts_the_runs_that_go_at_once(tmp_path, capsys, monkeypatch, ca
 def test_an_empty_out_path_is_refused(command, capsys, calls):
     rc, _, err = run_cli(capsys, [*command, "--out", ""])
     assert rc == 2 and "--out ''" in err and calls == []
+
+
+def _rows_by_point(path) -> dict:
+    """sweep.csv's rows keyed by the swept value, without the wall-time column (the physics only)."""
+    return {r["approach.initial_radius_km"]: {k: v for k, v in r.items() if k != "wall_time_s"}
+            for r in csv.DictReader(path.open())}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("executor", ["process", "dask"])
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupted_sweep_stops_its_workers_and_resumes_to_the_uninterrupted_rows(tmp_path, executor, signum):
+    """SIGINT (to the process group, as Ctrl-C) or SIGTERM (to the command) at a random moment of a
+    sweep on either executor: no process of ours is alive 5 s later, the finished rows are kept, and
+    ``--resume`` completes them to the rows of an uninterrupted run."""
+    if executor == "dask":
+        pytest.importorskip("distributed")
+    psutil = pytest.importorskip("psutil")
+    axis = "approach.initial_radius_km=3650:3670:400"
+    args = ["sweep", "paper_calibrated", "--param", axis, "--json", "--workers", "2", *FAST]
+    ref = tmp_path / "ref"
+    subprocess.run([sys.executable, "-m", "tether_env.cli", *args, "--executor", "serial", "--out", str(ref)],
+                   cwd=ROOT, check=True, capture_output=True, text=True)
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "tether_env.cli", *args, "--executor", executor, "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    path = out / "sweep.csv"
+    want = 3 + random.Random(int(signum) * 7 + len(executor)).randrange(20)  # a random moment, reproducible
+    try:
+        t0 = time.monotonic()
+        while not (path.is_file() and len(path.read_text().splitlines()) > want):
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() - t0 < 300, "no rows appeared"
+            time.sleep(0.05)
+        ours = psutil.Process(proc.pid).children(recursive=True)
+        if signum == signal.SIGINT:
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + signum, err
+    assert "Traceback" not in err and "--resume" in err, err
+    _, alive = psutil.wait_procs(ours, timeout=5)
+    assert not alive, f"still alive 5 s after the command ended: {alive}"
+    kept = _rows_by_point(path)
+    assert len(kept) >= want
+    rerun = subprocess.run([*cmd, "--resume"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stderr
+    done = _rows_by_point(path)
+    assert done == _rows_by_point(ref / "sweep.csv")
+    assert all(done[k] == v for k, v in kept.items())  # the finished rows were kept, not re-flown differently
