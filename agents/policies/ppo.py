@@ -149,7 +149,7 @@ class PPOPolicy(Policy):
     actor cache and :func:`mlp_actions` are not used for it (they hold the MLP only). Its lanes are
     predicted one row at a time, so a lane flies as it flies alone (:meth:`command` and
     :meth:`command_batch` agree bit for bit). A run trained with ``history`` sees the measurement
-    record (:class:`agents.training.history.LaneHistory`, kept from the measurements at each decision)
+    record (:class:`agents.policies.history.LaneHistory`, kept from the measurements at each decision)
     after the observation, as in training.
     """
 
@@ -226,7 +226,7 @@ class PPOPolicy(Policy):
         if obs_shape != (self._obs_dim * self.n_stack,):
             raise ValueError(f"ppo:{path}: the network takes {obs_shape} observations, not "
                              f"frame_stack {self.n_stack} x {self._obs_dim}")
-        from agents.training.history import LaneHistory, history_settings
+        from agents.policies.history import LaneHistory, history_settings
 
         self._history_s = history_settings(hp)
         self._record = None if self._history_s is None else LaneHistory(cfg, *self._history_s, 1)
@@ -300,7 +300,7 @@ class PPOPolicy(Policy):
         self._stack_lanes = np.zeros((n, self.n_stack, self._obs_dim), dtype=np.float32)
         self._k_lanes = np.zeros(n, dtype=np.int64)
         if self._history_s is not None:
-            from agents.training.history import LaneHistory
+            from agents.policies.history import LaneHistory
 
             self._record_lanes = LaneHistory(self.cfg, *self._history_s, n)
         if self.recurrent:

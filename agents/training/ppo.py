@@ -59,9 +59,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from agents.policies.history import history_settings
 from agents.policies.ppo import RUN_STATUS, push_frame, run_status
 from agents.policies.residual import ResidualBase, base_to_action
-from agents.training.history import history_settings
 from agents.training.schema import ACTIVATIONS, OUR_KEYS, PPO_KEYS, SCHEMA, eval_tiers, read_yaml, rounding_note, show
 from agents.training.schema import validate as validate_keys
 from tether_env.envs import ENV_IDS, env_id_kwargs

@@ -312,7 +312,7 @@ def _history(v, env_cfg) -> dict | None:
     control step (:class:`tether_env.envs.wrappers.MeasurementHistory`)."""
     if v is None:
         return None
-    from agents.training.history import DEFAULT_EVERY_S, DEFAULT_HORIZON_S, LaneHistory
+    from agents.policies.history import DEFAULT_EVERY_S, DEFAULT_HORIZON_S, LaneHistory
 
     h = _mapping("history", v, HISTORY_KEYS)
     out = {}
