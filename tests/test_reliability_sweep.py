@@ -307,3 +307,16 @@ def test_an_interrupted_sweep_stops_its_workers_and_resumes_to_the_uninterrupted
     done = _rows_by_point(path)
     assert done == _rows_by_point(ref / "sweep.csv")
     assert all(done[k] == v for k, v in kept.items())  # the finished rows were kept, not re-flown differently
+
+
+def _pid(_job) -> int:
+    return os.getpid()
+
+
+def test_a_process_sweep_without_workers_uses_a_pool_of_all_cores():
+    """``--executor process`` with no ``--workers`` is a pool of all cores (its help says so), not
+    the serial loop a pool of one is."""
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one core: a pool of all cores is the serial loop")
+    pids = studies._map(_pid, list(range(8)), "process", None, progress=False)
+    assert os.getpid() not in pids

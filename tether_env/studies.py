@@ -127,7 +127,8 @@ def _map(fn, jobs: list, executor: str, workers: int | None, progress: bool, add
             bar.update()
 
     try:
-        if executor == "serial" or (executor == "process" and ((workers or 1) == 1 or len(jobs) <= 1)):
+        cores = workers or os.cpu_count() or 1  # None: all cores, as --workers says
+        if executor == "serial" or (executor == "process" and (cores == 1 or len(jobs) <= 1)):
             for i, j in enumerate(jobs):
                 done(i, fn(j))
         elif executor == "process":
