@@ -21,11 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from agents.policies.flyer import KNOT_TIMES, BatchFlyer, robust_score
+from tether_env.envs.wrappers import HISTORY_KEYS
 
 #: the measurements a record keeps (tether_env.policies.MEASUREMENTS keys), those the identify-and-
-#: select fit uses (agents.policies.npc_select.MEASUREMENT_SIGMAS)
-RECORD_KEYS = ("specific_energy_J_kg", "probe_altitude_m", "tension_reel_N", "temperature_max_K", "cm_radius_m",
-               "radial_velocity_m_s")
+#: select fit uses (agents.policies.npc_select.MEASUREMENT_SIGMAS): the environment's one table of them,
+#: which its measurement-history observation records too
+RECORD_KEYS = HISTORY_KEYS
 
 
 def member_knots(member, vmax: float) -> np.ndarray:
